@@ -1,0 +1,1 @@
+//! Tracking (paper §III): video in, 68 iBUG landmarks and two iris centres per frame out.
