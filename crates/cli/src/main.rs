@@ -1,2 +1,47 @@
-//! `mpeg4face`: video of a face in, MPEG-4 facial animation out.
-fn main() {}
+//! `mpeg4face`: video of a face in, MPEG-4 facial animation out (Gao et al., IEEE TCSVT 2003).
+//!
+//! One subcommand per job, each in its own `cmd_*` module. Exit codes: 0 success, 1 a user error
+//! (the message names the input and what was wrong), 2 an internal error.
+
+mod cmd_fap;
+mod exit;
+mod plot;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+const ABOUT: &str = "Video of a face in, MPEG-4 facial animation out.
+
+MPEG-4 terms, one line each:
+  FAP   Facial Animation Parameter: one of 68 numbers per frame that move the face
+        (3 open_jaw, 19 close_t_l_eyelid, 48 head_pitch, ...).
+  FDP   Facial Definition Parameters: 84 named feature points (\"8.3\" = left outer lip corner).
+  FAPU  FAP unit: a neutral-face distance / 1024 (MNS mouth-nose, MW mouth width, ES eye
+        separation, ENS eye-nose, IRISD iris diameter) or AU = 1e-5 rad for rotations.
+  .fap  the MPEG-4 FAP stream file (v2.1 ASCII), as written by Xface, Greta and the reference software.";
+
+#[derive(Parser)]
+#[command(name = "mpeg4face", version, about = ABOUT, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Inspect, convert and plot MPEG-4 FAP streams (.fap, .json, .csv).
+    #[command(subcommand)]
+    Fap(cmd_fap::FapCommand),
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Fap(c) => cmd_fap::run(c),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    exit::finish(std::panic::catch_unwind(|| run(cli)))
+}

@@ -132,18 +132,21 @@ fn parse_header(line: &Line<'_>) -> Result<(String, String, f32, usize), FbaErro
 }
 
 fn parse_mask(line: &Line<'_>, dialect: Dialect, out: &mut [bool; FAP_COUNT]) -> Result<(), FbaError> {
-    let mut count = 0;
     let skip = dialect.mask_len() - FAP_COUNT;
-    for (i, tok) in line.text.split_ascii_whitespace().enumerate() {
-        let flag = match tok {
-            "0" => false,
-            "1" => true,
+    let mut count = 0;
+    for tok in line.text.split_ascii_whitespace() {
+        let flag = match tok.as_bytes() {
+            b"0" => false,
+            b"1" => true,
             _ => {
-                return Err(perr(line.number, format!("mask flag {} must be 0 or 1, found {tok:?}", i + 1)));
+                return Err(perr(
+                    line.number,
+                    format!("mask flag {} must be 0 or 1, found {tok:?}", count + 1),
+                ));
             }
         };
-        if i >= skip && i - skip < FAP_COUNT {
-            out[i - skip] = flag;
+        if count >= skip && count - skip < FAP_COUNT {
+            out[count - skip] = flag;
         }
         count += 1;
     }
@@ -160,15 +163,15 @@ fn parse_mask(line: &Line<'_>, dialect: Dialect, out: &mut [bool; FAP_COUNT]) ->
     Ok(())
 }
 
-fn looks_like_mask(line: &Line<'_>) -> bool {
-    let mut n = 0;
-    for t in line.text.split_ascii_whitespace() {
-        if t != "0" && t != "1" {
-            return false;
-        }
-        n += 1;
+/// A line made only of 0/1 flags, as many as a mask has: a value line never looks like this
+/// unless it sends nothing but zeros and ones, which the caller checks by count.
+fn looks_like_mask(line: &Line<'_>) -> Option<usize> {
+    let b = line.text.as_bytes();
+    if !b.iter().all(|c| matches!(c, b'0' | b'1' | b' ' | b'\t')) {
+        return None;
     }
-    n == FAP_COUNT || n == FAP_COUNT + 1
+    let n = line.text.split_ascii_whitespace().count();
+    (n == FAP_COUNT || n == FAP_COUNT + 1).then_some(n)
 }
 
 fn expected_values(mask: &[bool; FAP_COUNT], dialect: Dialect) -> usize {
@@ -195,18 +198,47 @@ fn parse_values(
     buf: &mut Vec<f32>,
 ) -> Result<(i64, FapFrame), FbaError> {
     buf.clear();
-    let mut toks = line.text.split_ascii_whitespace();
-    let first = toks.next().unwrap_or("");
+    let text = line.text;
+    let first_end = text.find(|c: char| c.is_ascii_whitespace()).unwrap_or(text.len());
+    let first = &text[..first_end];
     let number: i64 = first.parse().map_err(|_| {
         perr(line.number, format!("expected a frame number at the start of the value line, found {first:?}"))
     })?;
-    for (i, tok) in toks.enumerate() {
+    let bytes = text.as_bytes();
+    let mut i = first_end;
+    while i < bytes.len() {
+        while i < bytes.len() && bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i == bytes.len() {
+            break;
+        }
+        let start = i;
+        // Fast path: an optionally signed integer.
+        let neg = bytes[i] == b'-';
+        if neg || bytes[i] == b'+' {
+            i += 1;
+        }
+        let digits = i;
+        let mut v: i64 = 0;
+        while i < bytes.len() && bytes[i].is_ascii_digit() && i - digits < 10 {
+            v = v * 10 + (bytes[i] - b'0') as i64;
+            i += 1;
+        }
+        if i > digits && (i == bytes.len() || bytes[i].is_ascii_whitespace()) {
+            buf.push(if neg { -v } else { v } as f32);
+            continue;
+        }
+        while i < bytes.len() && !bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        let tok = &text[start..i];
         match parse_number(tok) {
             Some(v) => buf.push(v),
             None => {
                 return Err(perr(
                     line.number,
-                    format!("frame {number}: value {} must be a number, found {tok:?}", i + 1),
+                    format!("frame {number}: value {} must be a number, found {tok:?}", buf.len() + 1),
                 ));
             }
         }
@@ -311,9 +343,7 @@ pub fn parse(text: &str, opts: ReadOptions) -> Result<(FapSequence, ReadReport),
             fail(&mut report, e)?;
             break;
         };
-        if looks_like_mask(value_line)
-            && expected_values(&mask, dialect) != value_line.text.split_ascii_whitespace().count() - 1
-        {
+        if looks_like_mask(value_line).is_some_and(|n| expected_values(&mask, dialect) != n - 1) {
             // The value line is missing: resynchronise on what is evidently the next mask.
             let e = perr(
                 value_line.number,

@@ -1,0 +1,115 @@
+//! FAP curves as a PNG (plotters, bitmap backend, embedded DejaVu Sans so no system font is needed):
+//! one panel per FAP group, one line per FAP, values held between frames that do not send them.
+
+use std::path::Path;
+
+use anyhow::Context;
+use fba::{fap_def, FapSequence};
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+fn group_name(g: u8) -> &'static str {
+    match g {
+        2 => "jaw, chin, inner lips",
+        3 => "eyeballs, eyelids",
+        4 => "eyebrows",
+        5 => "cheeks",
+        6 => "tongue",
+        7 => "head rotation",
+        8 => "outer lips",
+        9 => "nose",
+        10 => "ears",
+        _ => "other",
+    }
+}
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The font is compiled in; failing to parse it would be a build defect, not a user error.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// Draw `faps` of `seq` to `out` (PNG, written atomically).
+pub fn fap_curves(
+    seq: &FapSequence,
+    title: &str,
+    faps: &[u8],
+    out: &Path,
+    (w, h): (u32, u32),
+) -> anyhow::Result<()> {
+    register_font();
+    let mut groups: Vec<(u8, Vec<u8>)> = Vec::new();
+    for &n in faps {
+        let g = fap_def(n).map(|d| d.group).unwrap_or(0);
+        match groups.iter_mut().find(|(gg, _)| *gg == g) {
+            Some((_, v)) => v.push(n),
+            None => groups.push((g, vec![n])),
+        }
+    }
+    groups.sort_by_key(|g| g.0);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let title = format!("{title} — {} frames at {} fps", seq.frames.len(), seq.fps);
+        let root = root.titled(&title, ("sans-serif", 22))?;
+        let cols = if groups.len() > 3 { 2 } else { 1 };
+        let rows = groups.len().div_ceil(cols);
+        let panels = root.split_evenly((rows, cols));
+        let t_end = (seq.frames.len().max(2) - 1) as f32 / seq.fps;
+        for ((g, members), area) in groups.iter().zip(panels.iter()) {
+            let curves: Vec<(u8, Vec<f32>)> = members.iter().map(|&n| (n, seq.held_curve(n))).collect();
+            let (mut lo, mut hi) = curves
+                .iter()
+                .flat_map(|(_, c)| c.iter().copied())
+                .fold((0.0f32, 0.0f32), |(a, b), v| (a.min(v), b.max(v)));
+            if hi - lo < 1.0 {
+                lo -= 1.0;
+                hi += 1.0;
+            }
+            let pad = (hi - lo) * 0.05;
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("group {g}: {}", group_name(*g)), ("sans-serif", 16))
+                .margin(8)
+                .x_label_area_size(28)
+                .y_label_area_size(52)
+                .build_cartesian_2d(0f32..t_end.max(1e-3), (lo - pad)..(hi + pad))?;
+            chart
+                .configure_mesh()
+                .x_desc("time (s)")
+                .y_desc("FAP units")
+                .y_label_formatter(&|v| format!("{v:.0}"))
+                .label_style(("sans-serif", 12))
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()?;
+            for (i, (n, curve)) in curves.iter().enumerate() {
+                let color = Palette99::pick(i).to_rgba();
+                let name = fap_def(*n).map(|d| d.name).unwrap_or("?");
+                chart
+                    .draw_series(LineSeries::new(
+                        curve.iter().enumerate().map(|(k, v)| (k as f32 / seq.fps, *v)),
+                        color.stroke_width(2),
+                    ))?
+                    .label(format!("{n} {name}"))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2)));
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(200, 200, 200))
+                .label_font(("sans-serif", 11))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()?;
+        }
+        root.present()?;
+    }
+    let img = image::RgbImage::from_raw(w, h, buf).context("plot buffer has the wrong size")?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+    fba::write_atomic(out, &png)?;
+    Ok(())
+}

@@ -1,0 +1,137 @@
+//! The `mpeg4face fap` subcommands as a user runs them: real Xface files in, exit codes and
+//! messages checked for bad input.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mpeg4face"))
+}
+
+fn xface(name: &str) -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/fap/xface")).join(name)
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("run mpeg4face")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn info_json_reports_dialect_frames_and_ranges() {
+    let o = run(&["fap", "info", xface("anger.fap").to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["frames"], 108);
+    assert_eq!(v["fps"], 25.0);
+    assert!(v["dialect"].as_str().unwrap().contains("MPEG-4"));
+    let faps = v["faps"].as_array().unwrap();
+    let jaw = faps.iter().find(|f| f["name"] == "open_jaw").unwrap();
+    assert!(jaw["max"].as_f64().unwrap() >= jaw["min"].as_f64().unwrap());
+}
+
+#[test]
+fn convert_round_trips_through_csv_and_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("joy.csv");
+    let json = dir.path().join("joy.json");
+    let fap = dir.path().join("joy.fap");
+    let src = xface("joy.fap");
+    for (i, o) in [(src.as_path(), &csv), (&csv, &json), (&json, &fap)] {
+        let out = run(&["fap", "convert", i.to_str().unwrap(), "-o", o.to_str().unwrap()]);
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+    let a = fba::fapfile::read(&src, Default::default()).unwrap().0;
+    let b = fba::fapfile::read(&fap, Default::default()).unwrap().0;
+    assert_eq!(a.frames, b.frames);
+}
+
+#[test]
+fn plot_writes_a_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("c.png");
+    let o = run(&[
+        "fap",
+        "plot",
+        xface("joy.fap").to_str().unwrap(),
+        "-o",
+        png.to_str().unwrap(),
+        "--faps",
+        "3,open_jaw,48",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (1400, 900));
+    // Not a blank canvas: the curves draw coloured pixels.
+    let rgb = img.to_rgb8();
+    assert!(rgb.pixels().filter(|p| p[0] != p[1] || p[1] != p[2]).count() > 500);
+}
+
+#[test]
+fn bad_input_exits_1_with_a_message_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.fap");
+    std::fs::write(&bad, "2.1 x 25 1\n0 0 1\n").unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["fap".into(), "info".into(), bad.display().to_string()], "broken.fap:2:"),
+        (vec!["fap".into(), "info".into(), "/no/such/file.fap".into()], "/no/such/file.fap"),
+        (vec!["fap".into(), "info".into(), xface("License.txt").display().to_string()], "extension"),
+        (
+            vec![
+                "fap".into(),
+                "plot".into(),
+                xface("joy.fap").display().to_string(),
+                "-o".into(),
+                "/tmp/x.png".into(),
+                "--faps".into(),
+                "99".into(),
+            ],
+            "not a FAP",
+        ),
+        (
+            vec![
+                "fap".into(),
+                "convert".into(),
+                xface("joy.fap").display().to_string(),
+                "-o".into(),
+                dir.path().join("x.doc").display().to_string(),
+            ],
+            "x.doc",
+        ),
+    ];
+    for (args, want) in cases {
+        let o = bin().args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"));
+    }
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "nothing half-written");
+}
+
+#[test]
+fn lenient_reads_damaged_file_and_warns() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(xface("beg.fap")).unwrap();
+    let cut = &text[..text.len() / 2];
+    let p = dir.path().join("half.fap");
+    std::fs::write(&p, cut).unwrap();
+    let strict = run(&["fap", "info", p.to_str().unwrap()]);
+    assert_eq!(strict.status.code(), Some(1));
+    let o = run(&["fap", "info", p.to_str().unwrap(), "--lenient", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("warning: "), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["frames"].as_u64().unwrap() > 40);
+}
+
+#[test]
+fn help_explains_the_terms() {
+    let o = run(&["--help"]);
+    let s = String::from_utf8_lossy(&o.stdout);
+    for term in ["FAP ", "FDP", "FAPU", ".fap"] {
+        assert!(s.contains(term), "{term}");
+    }
+}

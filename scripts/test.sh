@@ -1,0 +1,6 @@
+#!/usr/bin/env bash
+# The README's second command: the whole test suite (needs ../shared beside the repository for real data).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+cargo test --workspace
