@@ -1,0 +1,74 @@
+//! Face detection: finds every face in a frame to start or recover a track (paper §III-A starts from a
+//! located face; issue 3 "Face detection").
+//!
+//! Detection runs only when the tracker has no face (first frame, loss of track), so the accuracy of
+//! the box matters more than speed: the landmark model ([`crate::ert`], dlib's 68-point ERT) was trained
+//! on boxes from dlib's HOG detector, and a box from another detector costs landmark accuracy unless it
+//! is mapped to that convention. [`adapter::BoxAdapter`] does the mapping, fitted on LFPW train
+//! ([`eval::fit_adapter`]).
+//!
+//! Detectors:
+//! - [`seeta::SeetaDetector`]: SeetaFace's funnel-structured cascade (Wu et al., "Funnel-structured
+//!   cascade for multi-view face detection with alignment awareness", 2016) through the pure-Rust
+//!   `rustface` 0.1.7 port; its BSD-2 model (1.2 MB) ships in `models/` and is compiled in.
+//!
+//! Every detector returns all faces in the frame, sorted largest first (ties by score); the tracker
+//! follows the first one unless told otherwise.
+//!
+//! Measured figures (detection rate on LFPW train / menpo, false positives on the py-feat no-face clips,
+//! time per detection) come from [`eval`]; see the project README for the numbers and commands.
+
+pub mod adapter;
+pub mod eval;
+pub mod seeta;
+
+use image::GrayImage;
+
+use crate::landmarks::FaceBox;
+
+pub use adapter::BoxAdapter;
+pub use seeta::{SeetaDetector, SeetaParams};
+
+/// One detected face.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Detection {
+    /// The detector's own box (not yet adapted to the landmark model's convention).
+    pub face: FaceBox,
+    /// The detector's confidence (scale is detector-specific; higher is more certain).
+    pub score: f32,
+}
+
+/// A face detector working on 8-bit grey frames.
+pub trait FaceDetector {
+    /// A short name for reports (e.g. `"seeta"`).
+    fn name(&self) -> &'static str;
+    /// All faces found in `image`, sorted largest first. Never panics, whatever the image size.
+    fn detect(&mut self, image: &GrayImage) -> Vec<Detection>;
+}
+
+/// Sorts detections largest area first, then by score.
+pub fn sort_largest_first(faces: &mut [Detection]) {
+    faces.sort_by(|a, b| b.face.area().total_cmp(&a.face.area()).then(b.score.total_cmp(&a.score)));
+}
+
+/// Grey conversion for detection (ITU-R BT.601 luma, the `image` crate's `to_luma8`).
+pub fn to_grey(rgb: &image::RgbImage) -> GrayImage {
+    image::DynamicImage::ImageRgb8(rgb.clone()).to_luma8()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn largest_first() {
+        let d = |w: f32, s: f32| Detection {
+            face: FaceBox { left: 0.0, top: 0.0, width: w, height: w },
+            score: s,
+        };
+        let mut v = vec![d(10.0, 9.0), d(30.0, 1.0), d(10.0, 10.0), d(20.0, 5.0)];
+        sort_largest_first(&mut v);
+        let order: Vec<(f32, f32)> = v.iter().map(|x| (x.face.width, x.score)).collect();
+        assert_eq!(order, [(30.0, 1.0), (20.0, 5.0), (10.0, 10.0), (10.0, 9.0)]);
+    }
+}

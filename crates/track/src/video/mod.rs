@@ -1,0 +1,318 @@
+//! Video input and output for the tracker (paper §III works on a frame sequence; issue 3 "Video input").
+//!
+//! Sources, all read as an iterator of [`Frame`]s (`index`, `time_s`, RGB8 image) with a [`VideoInfo`]:
+//! - any file the **ffmpeg command-line tool** reads (mp4, avi, mov, mkv, mpg; H.264, HEVC, MPEG-1/2,
+//!   MJPEG, ...), decoded by a child `ffmpeg -f rawvideo -pix_fmt rgb24 -` whose stdout we read through a
+//!   pipe; `ffprobe` gives size, frame rate, the declared frame count and the packet timestamps;
+//! - YUV4MPEG2 (`.y4m`) natively (8-bit 4:2:0, 4:2:2, 4:4:4 and mono), no ffmpeg needed;
+//! - a folder of images (png, jpeg, ppm/pgm, bmp) in natural name order (`f2.png` before `f10.png`);
+//! - raw frames on any reader, e.g. stdin (`WxH` rgb24 or gray) for live use.
+//!
+//! **Why the CLI pipe rather than linking libav\* (`ffmpeg-next`)**: on a fresh Debian machine the whole
+//! install is `apt-get install ffmpeg` plus `cargo install`, with no `libclang`/bindgen, no `-dev`
+//! packages and no ABI coupling to one FFmpeg release; the same binary encodes the overlay and animation
+//! MP4s (libx264), and its output is bit-identical to what users get from `ffmpeg` themselves. The cost is
+//! one copy of each RGB frame through a pipe, which is small next to decoding: see the `video_decode`
+//! criterion bench (`cargo bench -p track --bench video_decode`), which times this reader against
+//! `ffmpeg -f null` (decode only) on `carphone.mp4` (176×144, 120 frames, H.264).
+//!
+//! Bad input gives a clear [`VideoError`] (missing file, not a video, no frames, header dimensions above
+//! [`OpenOptions::max_pixels`] — checked before any frame buffer is allocated — ffmpeg missing) or, for a
+//! stream that breaks part way (truncated file, corrupt data), the frames up to the last good one followed
+//! by a warning in [`VideoReader::warnings`] that names the frame. Child processes are always reaped: the
+//! reader and writer kill and wait for them on drop, and `ffprobe` runs under a timeout.
+//!
+//! [`VideoWriter`] encodes RGB frames to MP4 (libx264, yuv420p) through the same CLI, writing a temporary
+//! file beside the target and renaming it when the encoder has finished cleanly.
+
+mod ffmpeg;
+mod images;
+mod raw;
+mod y4m;
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+pub use ffmpeg::VideoWriter;
+pub use raw::{RawFormat, RawSpec};
+
+/// One decoded frame.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// 0-based position in the stream.
+    pub index: usize,
+    /// Presentation time in seconds from the first frame.
+    pub time_s: f64,
+    pub image: image::RgbImage,
+}
+
+/// What the container or header says about a stream.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VideoInfo {
+    pub width: u32,
+    pub height: u32,
+    /// Frames per second (nominal; for variable-rate files use [`Frame::time_s`]).
+    pub fps: f64,
+    /// Number of frames, when the container declares it or it can be computed; `None` for live streams.
+    pub frames: Option<usize>,
+}
+
+/// What went wrong opening or reading a video.
+#[derive(Debug, thiserror::Error)]
+pub enum VideoError {
+    #[error("{path}: no such file or folder")]
+    NotFound { path: PathBuf },
+    #[error("`{tool}` not found on PATH ({source}); install it with `apt-get install ffmpeg`")]
+    ToolMissing {
+        tool: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: not a video: {reason}")]
+    NotVideo { path: PathBuf, reason: String },
+    #[error("{path}: the stream has no frames")]
+    NoFrames { path: PathBuf },
+    #[error("{path}: frame size {width}x{height} is above the limit of {limit} (refusing to allocate it)")]
+    TooLarge { path: PathBuf, width: u64, height: u64, limit: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Invalid { path: PathBuf, message: String },
+    #[error("{path}: ffmpeg failed: {message}")]
+    Ffmpeg { path: PathBuf, message: String },
+}
+
+/// Options for opening a video.
+#[derive(Clone, Debug)]
+pub struct OpenOptions {
+    /// Largest accepted width or height.
+    pub max_side: u32,
+    /// Largest accepted `width × height` (default 40 Mpx: 8K UHD fits, a 20000×20000 header does not).
+    pub max_pixels: u64,
+    /// Frame rate assigned to image folders and raw streams, which carry none.
+    pub fps: f64,
+    /// How long `ffprobe` may take before it is killed.
+    pub probe_timeout: Duration,
+    /// `false` (default): ffmpeg stops at the first decoding error (`-xerror`), so a corrupt stream ends
+    /// at the last good frame with a warning. `true`: ffmpeg conceals errors and goes on (damaged frames
+    /// are delivered; the warning still reports ffmpeg's complaint).
+    pub conceal_errors: bool,
+}
+
+impl Default for OpenOptions {
+    fn default() -> Self {
+        OpenOptions {
+            max_side: 16384,
+            max_pixels: 40_000_000,
+            fps: 25.0,
+            probe_timeout: Duration::from_secs(60),
+            conceal_errors: false,
+        }
+    }
+}
+
+impl OpenOptions {
+    /// Refuses dimensions that are zero or above the limits, before anything is allocated.
+    pub(crate) fn check_size(&self, path: &Path, width: u64, height: u64) -> Result<(), VideoError> {
+        if width == 0 || height == 0 {
+            return Err(VideoError::Invalid {
+                path: path.to_path_buf(),
+                message: format!("frame size {width}x{height} has a zero side"),
+            });
+        }
+        if width > self.max_side as u64
+            || height > self.max_side as u64
+            || width.saturating_mul(height) > self.max_pixels
+        {
+            return Err(VideoError::TooLarge {
+                path: path.to_path_buf(),
+                width,
+                height,
+                limit: format!("{} px a side and {} pixels", self.max_side, self.max_pixels),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A source of frames behind [`VideoReader`].
+trait FrameSource: Send {
+    /// The next frame, `None` at the end; pushes a warning when the stream ends badly.
+    fn next_frame(&mut self, warnings: &mut Vec<String>) -> Option<Result<Frame, VideoError>>;
+}
+
+/// An open video: an iterator of frames plus the stream's [`VideoInfo`].
+///
+/// The iterator yields `Err` at most once and then ends. A stream that breaks part way ends after its
+/// last good frame; [`VideoReader::warnings`] then says which frame and why.
+pub struct VideoReader {
+    info: VideoInfo,
+    source: Box<dyn FrameSource>,
+    warnings: Vec<String>,
+    done: bool,
+    name: PathBuf,
+}
+
+impl std::fmt::Debug for VideoReader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VideoReader")
+            .field("name", &self.name)
+            .field("info", &self.info)
+            .field("warnings", &self.warnings)
+            .finish()
+    }
+}
+
+impl VideoReader {
+    /// Opens a video file, a `.y4m` file or a folder of images, with default options.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, VideoError> {
+        Self::open_with(path, &OpenOptions::default())
+    }
+
+    /// Opens a video file (through ffmpeg), a Y4M file (natively) or a folder of images.
+    pub fn open_with(path: impl AsRef<Path>, opts: &OpenOptions) -> Result<Self, VideoError> {
+        let path = path.as_ref();
+        let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => VideoError::NotFound { path: path.to_path_buf() },
+            _ => VideoError::Io { path: path.to_path_buf(), source: e },
+        })?;
+        let (info, source): (VideoInfo, Box<dyn FrameSource>) = if meta.is_dir() {
+            let (i, s) = images::ImageSequence::open(path, opts)?;
+            (i, Box::new(s))
+        } else if y4m::is_y4m(path) {
+            let (i, s) = y4m::Y4mSource::open(path, opts)?;
+            (i, Box::new(s))
+        } else {
+            let (i, s) = ffmpeg::FfmpegSource::open(path, opts)?;
+            (i, Box::new(s))
+        };
+        Ok(VideoReader { info, source, warnings: Vec::new(), done: false, name: path.to_path_buf() })
+    }
+
+    /// Reads Y4M from any byte stream (e.g. a pipe from another program).
+    pub fn from_y4m(
+        reader: impl std::io::Read + Send + 'static,
+        name: &str,
+        opts: &OpenOptions,
+    ) -> Result<Self, VideoError> {
+        let (info, source) = y4m::Y4mSource::from_reader(Box::new(reader), name, None, opts)?;
+        Ok(VideoReader {
+            info,
+            source: Box::new(source),
+            warnings: Vec::new(),
+            done: false,
+            name: PathBuf::from(name),
+        })
+    }
+
+    /// Reads headerless raw frames (`spec`: size and pixel format) from any byte stream, e.g. stdin.
+    /// Frame times are `index / opts.fps`; the frame count is unknown.
+    pub fn from_raw(
+        reader: impl std::io::Read + Send + 'static,
+        name: &str,
+        spec: RawSpec,
+        opts: &OpenOptions,
+    ) -> Result<Self, VideoError> {
+        let (info, source) = raw::RawSource::new(Box::new(reader), name, spec, opts)?;
+        Ok(VideoReader {
+            info,
+            source: Box::new(source),
+            warnings: Vec::new(),
+            done: false,
+            name: PathBuf::from(name),
+        })
+    }
+
+    /// Raw frames from this process's stdin.
+    pub fn stdin(spec: RawSpec, opts: &OpenOptions) -> Result<Self, VideoError> {
+        Self::from_raw(std::io::stdin(), "<stdin>", spec, opts)
+    }
+
+    pub fn info(&self) -> &VideoInfo {
+        &self.info
+    }
+
+    /// Warnings collected so far (e.g. "truncated: stopped after frame 41").
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+}
+
+impl Iterator for VideoReader {
+    type Item = Result<Frame, VideoError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.done {
+            return None;
+        }
+        match self.source.next_frame(&mut self.warnings) {
+            Some(Ok(f)) => Some(Ok(f)),
+            Some(Err(e)) => {
+                self.done = true;
+                Some(Err(e))
+            }
+            None => {
+                self.done = true;
+                None
+            }
+        }
+    }
+}
+
+/// Converts one BT.601 Y'CbCr sample to RGB (limited or full range), as ffmpeg does for untagged video.
+#[inline]
+pub(crate) fn yuv_to_rgb(y: u8, u: u8, v: u8, full_range: bool) -> [u8; 3] {
+    let (y, u, v) = (y as f32, u as f32 - 128.0, v as f32 - 128.0);
+    let (y, cu, cv) = if full_range {
+        (y, u, v)
+    } else {
+        ((y - 16.0) * (255.0 / 219.0), u * (255.0 / 224.0), v * (255.0 / 224.0))
+    };
+    let r = y + 1.402 * cv;
+    let g = y - 0.344_136 * cu - 0.714_136 * cv;
+    let b = y + 1.772 * cu;
+    let c = |x: f32| x.round().clamp(0.0, 255.0) as u8;
+    [c(r), c(g), c(b)]
+}
+
+/// Reads until `buf` is full or the stream ends; returns the number of bytes read.
+pub(crate) fn read_full(r: &mut dyn std::io::Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match r.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn size_limits() {
+        let o = OpenOptions::default();
+        let p = Path::new("x");
+        assert!(o.check_size(p, 7680, 4320).is_ok());
+        assert!(matches!(o.check_size(p, 20000, 20000), Err(VideoError::TooLarge { .. })));
+        assert!(o.check_size(p, 0, 10).is_err());
+        assert!(o.check_size(p, 100_000, 1).is_err());
+    }
+
+    #[test]
+    fn yuv_grey_and_primaries() {
+        assert_eq!(yuv_to_rgb(16, 128, 128, false), [0, 0, 0]);
+        assert_eq!(yuv_to_rgb(235, 128, 128, false), [255, 255, 255]);
+        assert_eq!(yuv_to_rgb(128, 128, 128, true), [128, 128, 128]);
+        let red = yuv_to_rgb(81, 90, 240, false);
+        assert!(red[0] > 250 && red[1] < 5 && red[2] < 5, "{red:?}");
+    }
+}
