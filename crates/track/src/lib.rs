@@ -2,6 +2,7 @@
 
 pub mod detect;
 pub mod io;
+pub mod ert;
 pub mod landmarks;
 pub mod video;
 

@@ -1,0 +1,148 @@
+//! Conformance of `track::ert` with dlib itself: the same images and boxes as
+//! `tests/fixtures/ert_dlib_reference.json` (made by `bench/dlib_reference.py` with the dlib Python
+//! wheel), the same 68-point model, every landmark within 0.05 px of dlib's.
+//!
+//! The images are decoded by the `image` crate here and in the fixture: Pillow's libjpeg-turbo and the
+//! `image` crate's zune-jpeg differ by up to ±2 grey levels on ~8% of LFPW pixels, which moves dlib's
+//! own output by whole pixels, so `bench/dlib_reference.py` runs the ignored
+//! `write_decoded_images` below to decode with our decoder and feeds dlib those exact RGB pixels.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use track::ert::{face_box_from_dlib, grey_like_dlib, ShapePredictor};
+
+#[derive(Deserialize)]
+struct Fixture {
+    dlib_version: String,
+    faces: Vec<Face>,
+}
+
+#[derive(Deserialize)]
+struct Face {
+    image: String,
+    width: u32,
+    height: u32,
+    grey_fnv1a64: String,
+    box_ltrb: [i64; 4],
+    points: Vec<[i64; 2]>,
+}
+
+fn data_dir() -> PathBuf {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/landmarks/lfpw-train")).to_path_buf()
+}
+
+fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xCBF2_9CE4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01B3))
+}
+
+fn model() -> Option<ShapePredictor> {
+    let path = ShapePredictor::default_path();
+    if !path.exists() {
+        println!(
+            "SKIPPED: {} is missing (Debian package libdlib-data); ERT conformance not tested",
+            path.display()
+        );
+        return None;
+    }
+    Some(ShapePredictor::load(&path).expect("dlib's own model must load"))
+}
+
+#[test]
+fn dlib_model_structure() {
+    let Some(sp) = model() else { return };
+    assert_eq!(sp.cascades(), 15);
+    assert_eq!(sp.trees_per_cascade(), vec![500; 15]);
+    assert_eq!(sp.tree_depths(), vec![4; 15]);
+    assert_eq!(sp.feature_pool_sizes(), vec![500; 15]);
+    // The mean shape lies in the box's normalised frame, roughly inside the unit square.
+    for p in sp.mean_shape() {
+        assert!((-0.2..1.2).contains(&p[0]) && (-0.2..1.2).contains(&p[1]), "{p:?}");
+    }
+}
+
+#[test]
+fn matches_dlib_within_0_05_px() {
+    let Some(sp) = model() else { return };
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/ert_dlib_reference.json"
+    ))
+    .expect("fixture");
+    let fixture: Fixture = serde_json::from_str(&text).expect("fixture JSON");
+    assert!(fixture.faces.len() >= 20, "fixture has {} faces", fixture.faces.len());
+
+    let (mut n, mut sum, mut max_rounded, mut max_unrounded, mut sum_unrounded) =
+        (0usize, 0f64, 0f64, 0f64, 0f64);
+    let mut failures = Vec::new();
+    for face in &fixture.faces {
+        let path = data_dir().join(&face.image);
+        let img = image::open(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8();
+        assert_eq!((img.width(), img.height()), (face.width, face.height), "{}", face.image);
+        let grey = grey_like_dlib(&img);
+        let hash = format!("{:016x}", fnv1a64(grey.as_raw()));
+        assert_eq!(
+            hash, face.grey_fnv1a64,
+            "{}: our JPEG decode differs from Pillow's (grey hash), so dlib saw other pixels",
+            face.image
+        );
+        let [l, t, r, b] = face.box_ltrb;
+        let out = sp.predict(&grey, &face_box_from_dlib(l, t, r, b));
+        assert_eq!(out.points.len(), face.points.len());
+        for (k, (p, q)) in out.points.iter().zip(&face.points).enumerate() {
+            // dlib rounds its parts to integers with floor(v + 0.5); compare like with like.
+            let rounded = [(p[0] as f64 + 0.5).floor(), (p[1] as f64 + 0.5).floor()];
+            let d = ((rounded[0] - q[0] as f64).powi(2) + (rounded[1] - q[1] as f64).powi(2)).sqrt();
+            let du = ((p[0] as f64 - q[0] as f64).powi(2) + (p[1] as f64 - q[1] as f64).powi(2)).sqrt();
+            n += 1;
+            sum += d;
+            sum_unrounded += du;
+            max_rounded = max_rounded.max(d);
+            max_unrounded = max_unrounded.max(du);
+            if d > 0.05 {
+                failures.push(format!("{} point {k}: ours {p:?} dlib {q:?}", face.image));
+            }
+        }
+    }
+    println!(
+        "ERT vs dlib {} on {} faces / {n} points: rounded max {max_rounded:.3} px mean {:.4} px; \
+         unrounded max {max_unrounded:.3} px mean {:.3} px",
+        fixture.dlib_version,
+        fixture.faces.len(),
+        sum / n as f64,
+        sum_unrounded / n as f64
+    );
+    assert!(
+        failures.is_empty(),
+        "{} points off by more than 0.05 px:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
+
+/// Not a test: the decoder half of `bench/dlib_reference.py`. Writes every image of `ERT_DECODE_SRC`
+/// (sorted, first `ERT_DECODE_COUNT`) as a binary PPM (`NAME.ppm`, RGB as the `image` crate decodes it)
+/// into `ERT_DECODE_OUT` (a temp dir the script owns). Fails if the variables are missing.
+#[test]
+#[ignore = "helper for bench/dlib_reference.py"]
+fn write_decoded_images() {
+    let src = PathBuf::from(std::env::var("ERT_DECODE_SRC").expect("ERT_DECODE_SRC (image folder)"));
+    let out = PathBuf::from(std::env::var("ERT_DECODE_OUT").expect("ERT_DECODE_OUT (output folder)"));
+    let count: usize = std::env::var("ERT_DECODE_COUNT").map_or(40, |v| v.parse().expect("ERT_DECODE_COUNT"));
+    let mut names: Vec<String> = std::fs::read_dir(&src)
+        .expect("read ERT_DECODE_SRC")
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| {
+            let l = n.to_lowercase();
+            l.ends_with(".jpg") || l.ends_with(".jpeg") || l.ends_with(".png")
+        })
+        .collect();
+    names.sort();
+    assert!(!names.is_empty(), "no images in {}", src.display());
+    for name in names.iter().take(count) {
+        let img = image::open(src.join(name)).unwrap_or_else(|e| panic!("{name}: {e}")).to_rgb8();
+        let mut bytes = format!("P6\n{} {}\n255\n", img.width(), img.height()).into_bytes();
+        bytes.extend_from_slice(img.as_raw());
+        std::fs::write(out.join(format!("{name}.ppm")), bytes).expect("write PPM");
+    }
+}
