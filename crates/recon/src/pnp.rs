@@ -374,3 +374,26 @@ fn refine_lm(
 
 #[cfg(test)]
 mod tests;
+
+/// 3-D points for one calibrated view given the head pose: each observed pixel's ray, at the point
+/// closest to the posed model point (`model`, face frame). Motion along the viewing ray is not
+/// observable from one view; the neutral shape supplies that depth. Camera frame; `None` where a
+/// landmark is missing or cannot be undistorted.
+pub fn lift_single_view(
+    camera: &Camera,
+    pose: &HeadPose,
+    model: &[Vector3<f64>],
+    pixels: &[Option<Vector2<f64>>],
+) -> Vec<Option<Vector3<f64>>> {
+    model
+        .iter()
+        .zip(pixels)
+        .map(|(p, px)| {
+            let n = camera.normalise((*px)?)?;
+            let ray = Vector3::new(n.x, n.y, 1.0).normalize();
+            let q = pose.apply(p);
+            let depth = q.dot(&ray);
+            (depth > 0.0).then_some(ray * depth)
+        })
+        .collect()
+}

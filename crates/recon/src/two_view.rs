@@ -1009,3 +1009,38 @@ impl TwoViewReconstruction {
 
 #[cfg(test)]
 mod tests;
+
+/// Triangulate points seen by two calibrated cameras (a stereo rig): eq. 5 on undistorted normalised
+/// coordinates, then `refine_iterations` of Gauss–Newton. Points are in the world frame of the rig;
+/// `None` where a pixel cannot be undistorted, the rays are parallel, or the point is behind a camera.
+pub fn triangulate_pixels(
+    left: &Camera,
+    right: &Camera,
+    px_left: &[Vector2<f64>],
+    px_right: &[Vector2<f64>],
+    refine_iterations: usize,
+) -> Result<TriangulatedPoints> {
+    if px_left.len() != px_right.len() {
+        return Err(ReconError::LengthMismatch {
+            what: "stereo triangulation",
+            a: px_left.len(),
+            b: px_right.len(),
+        });
+    }
+    let p1 = rt_matrix(&left.rotation, &left.translation);
+    let p2 = rt_matrix(&right.rotation, &right.translation);
+    Ok(px_left
+        .iter()
+        .zip(px_right)
+        .map(|(a, b)| {
+            let (na, nb) = (left.normalise(*a)?, right.normalise(*b)?);
+            let m = triangulate(&p1, &p2, &na, &nb)?;
+            let m = if refine_iterations > 0 {
+                refine_point(&[(p1, na), (p2, nb)], &m, refine_iterations)
+            } else {
+                m
+            };
+            (left.to_camera_frame(&m).z > 0.0 && right.to_camera_frame(&m).z > 0.0).then_some(m)
+        })
+        .collect())
+}
