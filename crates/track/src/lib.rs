@@ -1,8 +1,8 @@
 //! Tracking (paper §III): video in, 68 iBUG landmarks and two iris centres per frame out.
 
 pub mod detect;
-pub mod io;
 pub mod ert;
+pub mod io;
 pub mod landmarks;
 pub mod video;
 
