@@ -14,6 +14,12 @@ image as an RGB PPM into a temp dir, and feeds those pixels to dlib. `--decoder 
 Pillow instead (for measuring how much the decoder matters; the Rust test will then report a hash
 mismatch).
 
+Unrounded reference: dlib's API rounds landmark positions to integer pixels. With `--cpp` (default when
+g++ and Debian's libdlib-dev are present) the script also compiles bench/dlib_unrounded.cpp, which runs
+dlib's own shape-predictor code from the Debian headers on the same pixels and boxes but prints the
+positions before rounding, and records them as `points_unrounded` (checking that they round to the
+wheel's points).
+
 Grey conversion: the image is passed to dlib as RGB (what `dlib.load_rgb_image` / most user code does).
 dlib's shape predictor samples `get_pixel_intensity(rgb_pixel)`, which is `(r + g + b) / 3` in unsigned
 integer arithmetic (dlib/pixel.h, grey <- rgb `assign`). The script checks that claim on every image by
@@ -62,6 +68,8 @@ def main() -> int:
     ap.add_argument("--count", type=int, default=20, help="number of images with a detected face")
     ap.add_argument("--upsample", type=int, default=1, help="HOG detector upsampling (dlib examples use 1)")
     ap.add_argument("--decoder", choices=["rust", "pillow"], default="rust")
+    ap.add_argument("--cpp", choices=["auto", "yes", "no"], default="auto",
+                    help="unrounded positions from dlib's C++ headers via bench/dlib_unrounded.cpp")
     args = ap.parse_args()
     repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -122,8 +130,13 @@ def main() -> int:
             print(f"{name}: predictor on (r+g+b)//3 grey differs from RGB input", file=sys.stderr)
             return 1
 
+        used = os.path.join(decoded.name, "used-" + name + ".ppm")
+        with open(used, "wb") as f:
+            f.write(b"P6\n%d %d\n255\n" % (rgb.shape[1], rgb.shape[0]))
+            f.write(np.ascontiguousarray(rgb, dtype=np.uint8).tobytes())
         faces.append(
             {
+                "_ppm": used,
                 "image": name,
                 "width": int(rgb.shape[1]),
                 "height": int(rgb.shape[0]),
@@ -134,6 +147,35 @@ def main() -> int:
             }
         )
         print(f"{name}: {len(dets)} face(s), box {faces[-1]['box_ltrb']}", file=sys.stderr)
+
+    cpp_desc = None
+    want_cpp = args.cpp == "yes" or (args.cpp == "auto" and os.path.isdir("/usr/include/dlib")
+                                     and subprocess.run(["which", "g++"], capture_output=True).returncode == 0)
+    if want_cpp:
+        exe = os.path.join(decoded.name, "dlib_unrounded")
+        src = os.path.join(repo, "bench", "dlib_unrounded.cpp")
+        cmd = ["g++", "-O2", "-std=c++14", src, "-o", exe, "-ldlib", "-l:libblas.so.3", "-l:liblapack.so.3"]
+        print("building", " ".join(cmd), file=sys.stderr)
+        subprocess.run(cmd, check=True)
+        lines = "".join(f"{f['_ppm']} {' '.join(map(str, f['box_ltrb']))}\n" for f in faces)
+        out = subprocess.run([exe, args.model], input=lines, capture_output=True, text=True, check=True).stdout
+        for f, line in zip(faces, out.splitlines()):
+            parts = line.split()
+            if parts[0] != f["_ppm"] or int(parts[1]) != 0:
+                print(f"{f['image']}: C++ output does not round to dlib's parts: {parts[:2]}", file=sys.stderr)
+                return 1
+            xy = [float(v) for v in parts[2:]]
+            f["points_unrounded"] = [[xy[2 * i], xy[2 * i + 1]] for i in range(len(xy) // 2)]
+            if [[int(np.floor(x + 0.5)), int(np.floor(y + 0.5))] for x, y in f["points_unrounded"]] != f["points"]:
+                print(f"{f['image']}: C++ unrounded points do not round to the wheel's points", file=sys.stderr)
+                return 1
+        rev = "/usr/include/dlib/revision.h"
+        dlib_h = open(rev).read() if os.path.exists(rev) else ""
+        ver = ".".join(re.findall(r"DLIB_(?:MAJOR|MINOR|PATCH)_VERSION\s+(\d+)", dlib_h)) or "?"
+        cpp_desc = (f"points_unrounded: bench/dlib_unrounded.cpp built with g++ against Debian dlib {ver} headers "
+                    "(dlib's shape_predictor loop, positions before rounding); they round to `points`")
+    for f in faces:
+        del f["_ppm"]
 
     fixture = {
         "what": "dlib reference landmarks for track::ert conformance (made by bench/dlib_reference.py)",
@@ -149,13 +191,16 @@ def main() -> int:
         "box_convention": "dlib rectangle, inclusive: right = left + width - 1, bottom = top + height - 1",
         "points_convention": "dlib full_object_detection parts: 0-based pixel coordinates rounded to "
         "integers by dlib (floor(x + 0.5))",
+        "unrounded": cpp_desc,
         "faces": faces,
     }
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(args.out)), suffix=".tmp")
     with os.fdopen(fd, "w") as f:
-        json.dump(fixture, f, indent=1)
-        f.write("\n")
+        text = json.dumps(fixture, indent=1)
+        # One line per point pair keeps the fixture small and readable.
+        text = re.sub(r"\[\n\s+(-?[\d.e+-]+),\n\s+(-?[\d.e+-]+)\n\s+\]", r"[\1, \2]", text)
+        f.write(text + "\n")
     os.replace(tmp, args.out)
     print(f"wrote {len(faces)} faces to {args.out}", file=sys.stderr)
     return 0

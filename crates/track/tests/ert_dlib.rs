@@ -25,7 +25,10 @@ struct Face {
     height: u32,
     grey_fnv1a64: String,
     box_ltrb: [i64; 4],
+    /// dlib's output (the Python wheel), rounded to integers by dlib.
     points: Vec<[i64; 2]>,
+    /// dlib's positions before that rounding (its C++ code via `bench/dlib_unrounded.cpp`).
+    points_unrounded: Vec<[f64; 2]>,
 }
 
 fn data_dir() -> PathBuf {
@@ -89,24 +92,25 @@ fn matches_dlib_within_0_05_px() {
         let [l, t, r, b] = face.box_ltrb;
         let out = sp.predict(&grey, &face_box_from_dlib(l, t, r, b));
         assert_eq!(out.points.len(), face.points.len());
-        for (k, (p, q)) in out.points.iter().zip(&face.points).enumerate() {
+        assert_eq!(face.points_unrounded.len(), face.points.len());
+        for (k, ((p, q), u)) in out.points.iter().zip(&face.points).zip(&face.points_unrounded).enumerate() {
             // dlib rounds its parts to integers with floor(v + 0.5); compare like with like.
             let rounded = [(p[0] as f64 + 0.5).floor(), (p[1] as f64 + 0.5).floor()];
             let d = ((rounded[0] - q[0] as f64).powi(2) + (rounded[1] - q[1] as f64).powi(2)).sqrt();
-            let du = ((p[0] as f64 - q[0] as f64).powi(2) + (p[1] as f64 - q[1] as f64).powi(2)).sqrt();
+            let du = ((p[0] as f64 - u[0]).powi(2) + (p[1] as f64 - u[1]).powi(2)).sqrt();
             n += 1;
             sum += d;
             sum_unrounded += du;
             max_rounded = max_rounded.max(d);
             max_unrounded = max_unrounded.max(du);
-            if d > 0.05 {
-                failures.push(format!("{} point {k}: ours {p:?} dlib {q:?}", face.image));
+            if d > 0.05 || du > 0.05 {
+                failures.push(format!("{} point {k}: ours {p:?}, dlib {q:?} (unrounded {u:?})", face.image));
             }
         }
     }
     println!(
-        "ERT vs dlib {} on {} faces / {n} points: rounded max {max_rounded:.3} px mean {:.4} px; \
-         unrounded max {max_unrounded:.3} px mean {:.3} px",
+        "ERT vs dlib {} on {} faces / {n} points: rounded like dlib: max {max_rounded:.3} px mean {:.4} px; \
+         unrounded vs dlib's C++ before rounding: max {max_unrounded:.2e} px mean {:.2e} px",
         fixture.dlib_version,
         fixture.faces.len(),
         sum / n as f64,
