@@ -1,1 +1,26 @@
 //! Animation (paper §II, §V–VII): face models driven by MPEG-4 FAPs, rendered and exported.
+//!
+//! - [`mesh`], [`wfm`], [`models`]: face meshes (OBJ + MTL + texture, Candide-3 `.wfm`) and the real
+//!   models of `shared/data/models3d`, each brought into the MPEG-4 face frame
+//!   (x = subject's left, y up, z towards the viewer).
+//! - [`binding`]: FDP bindings (JSON), FAPUs, the automatic binder from 68 3-D landmarks.
+//! - [`deform`]: the FAP engine (per-FAP displacement basis, rotations); [`highlevel`]: visemes and
+//!   expressions as FAP vectors.
+//! - [`render`]: headless CPU rasteriser; [`video`]: PNG / MP4 (ffmpeg) / GIF output.
+
+pub mod binding;
+pub mod deform;
+pub mod error;
+pub mod highlevel;
+pub mod mesh;
+pub mod models;
+pub mod render;
+pub mod video;
+pub mod wfm;
+
+pub use binding::{bind_from_ibug68, BoundPoint, FdpBinding, Landmarks68};
+pub use deform::{DeformWarning, FapEngine};
+pub use error::{AnimateError, Result};
+pub use mesh::{FaceMesh, Similarity, Texture};
+pub use models::{FaceModel, ModelChoice};
+pub use render::{Camera, Frame, RenderOptions, Renderer};
