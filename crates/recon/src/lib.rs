@@ -8,6 +8,7 @@
 //! - [`model`]: the 68-landmark 3-D face (built-in default derived from menpo3d "james", BSD-3).
 //! - [`faps`]: iBUG 68 + irises → FDP feature points → the paper's 51 FAPs (44 observable).
 //! - [`neutral`]: automatic choice of the neutral frame.
+//! - [`pipeline`]: whole tracks for the CLI: one view, stereo, two-view SfM of the neutral face.
 //! - [`synthetic`]: scenes with exact ground truth for tests and measurements.
 //!
 //! ## Accuracy on synthetic ground truth
@@ -35,13 +36,17 @@
 //!
 //! | FAP group | stereo 0.5 px | stereo 1 px | one view 0.5 px | one view 1 px |
 //! |---|---|---|---|---|
-//! | 2 jaw, chin, inner lips (in-plane) | 26 | 52 | 25 | 35 |
-//! | 2 depth FAPs 14, 16, 17 | 98 | 183 | 124 (unobservable) | 124 |
-//! | 3 eyelids (IRISD) | 43 | 86 | 32 | 62 |
-//! | 3 eyeball yaw/pitch (AU) | 2800 | 5590 | 2350 | 4430 |
-//! | 4 eyebrows (ENS, ES) | 6.5 | 13 | 7.9 | 11 |
-//! | 7 head pitch/yaw/roll (AU) | 373 | 746 | 120 | 233 |
-//! | 8 outer lips | 40 | 64 | 37 | 45 |
+//! | 2 jaw, chin, inner lips (in-plane) | 26 | 52 | 19 | 31 |
+//! | 2 depth FAPs 14, 16, 17 | 98 | 183 | 115 (unobservable) | 115 |
+//! | 3 eyelids (IRISD) | 43 | 86 | 32 | 63 |
+//! | 3 eyeball yaw/pitch (AU) | 2800 | 5590 | 2310 | 4540 |
+//! | 4 eyebrows (ENS, ES) | 6.5 | 13 | 4.6 | 9.0 |
+//! | 7 head pitch/yaw/roll (AU) | 373 | 746 | 122 | 236 |
+//! | 8 outer lips | 40 | 64 | 29 | 41 |
+//!
+//! (The one-view figures assume the subject's neutral shape is known exactly, as it is in these
+//! synthetic scenes; stereo needs no shape prior. Random FAPs at a quarter of their range have a mean
+//! magnitude of about 115–135 FAPU, so the depth FAPs from one view are pure guesswork.)
 //!
 //! The tests `*_stay_within_measured_bounds` fail if these grow beyond about twice the figures.
 
@@ -51,6 +56,7 @@ pub mod error;
 pub mod faps;
 pub mod model;
 pub mod neutral;
+pub mod pipeline;
 pub mod pnp;
 pub mod similarity;
 pub mod synthetic;

@@ -375,16 +375,19 @@ fn refine_lm(
 #[cfg(test)]
 mod tests;
 
-/// 3-D points for one calibrated view given the head pose: each observed pixel's ray, at the point
-/// closest to the posed model point (`model`, face frame). Motion along the viewing ray is not
-/// observable from one view; the neutral shape supplies that depth. Camera frame; `None` where a
-/// landmark is missing or cannot be undistorted.
+/// 3-D points for one calibrated view given the head pose: each observed pixel's ray cut by the
+/// plane through the posed model point (`model`, face frame) parallel to the face's x–y plane, i.e.
+/// motion is assumed to be within the face plane (true of all FAPs but the depth ones: thrust_jaw,
+/// push_b_lip, push_t_lip, which one view cannot observe). Where the ray grazes that plane (the face
+/// seen edge-on) the point on the ray closest to the model point is used. Camera frame; `None`
+/// where a landmark is missing or cannot be undistorted.
 pub fn lift_single_view(
     camera: &Camera,
     pose: &HeadPose,
     model: &[Vector3<f64>],
     pixels: &[Option<Vector2<f64>>],
 ) -> Vec<Option<Vector3<f64>>> {
+    let normal = pose.rotation * Vector3::z();
     model
         .iter()
         .zip(pixels)
@@ -392,7 +395,8 @@ pub fn lift_single_view(
             let n = camera.normalise((*px)?)?;
             let ray = Vector3::new(n.x, n.y, 1.0).normalize();
             let q = pose.apply(p);
-            let depth = q.dot(&ray);
+            let cos = ray.dot(&normal);
+            let depth = if cos.abs() > 0.2 { q.dot(&normal) / cos } else { q.dot(&ray) };
             (depth > 0.0).then_some(ray * depth)
         })
         .collect()

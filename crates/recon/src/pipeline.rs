@@ -1,0 +1,541 @@
+//! Whole-track jobs for the CLI (`mpeg4face extract` / `sfm`): a 2-D landmark track in, FAPs or a
+//! 3-D neutral face out, with a calibrated camera (paper §III-E).
+//!
+//! Track input ([`Track2d::load`]) is either the landmark-sequence CSV that `track` writes
+//! (`index,time_s,x0,y0,…`, 68 points, or 70 with the left and right iris last), or JSON made by
+//! hand or by another tool:
+//! ```json
+//! { "fps": 25, "frames": [ { "landmarks": [[x, y], … 68], "irises": { "left": [x, y], "right": [x, y] } },
+//!                          null ] }
+//! ```
+//! (`null` = no face in that frame; `irises` optional; pixels, 0-based, origin at the top-left
+//! pixel's centre.)
+
+use std::path::Path;
+
+use fba::{FapFrame, FapSequence};
+use nalgebra::{Vector2, Vector3};
+use serde::Deserialize;
+
+use crate::camera::{read_text, Camera, StereoRig};
+use crate::error::{ReconError, Result};
+use crate::faps::{extract_faps_from_landmarks, NeutralFace};
+use crate::model::FaceModel3d;
+use crate::neutral::select_neutral;
+use crate::pnp::{lift_single_view, rigid_weights, solve_pnp, HeadPose, PnpOptions};
+use crate::two_view::{reconstruct, triangulate_pixels, TwoViewOptions};
+
+/// One frame of 2-D landmarks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame2d {
+    pub landmarks: Vec<Vector2<f64>>,
+    /// (subject's left, subject's right) iris centres.
+    pub irises: Option<(Vector2<f64>, Vector2<f64>)>,
+}
+
+/// A 2-D landmark track: one optional frame per video frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Track2d {
+    pub fps: f32,
+    pub frames: Vec<Option<Frame2d>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct IrisJson {
+    left: [f64; 2],
+    right: [f64; 2],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FrameJson {
+    landmarks: Vec<[f64; 2]>,
+    #[serde(default)]
+    irises: Option<IrisJson>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrackJson {
+    #[serde(default = "default_fps")]
+    fps: f32,
+    frames: Vec<Option<FrameJson>>,
+}
+
+fn default_fps() -> f32 {
+    25.0
+}
+
+impl Track2d {
+    /// Read a track (CSV or JSON, by extension; see the module docs).
+    pub fn load(path: &Path) -> Result<Track2d> {
+        let name = path.display().to_string();
+        let text = read_text(path)?;
+        let bad = |reason: String| ReconError::Io { path: name.clone(), reason };
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let track = if ext == "csv" {
+            let rows = track::io::parse_sequence_csv(&text).map_err(|e| bad(e.to_string()))?;
+            let fps = if rows.len() >= 2 && rows[1].time_s > rows[0].time_s {
+                (1.0 / (rows[1].time_s - rows[0].time_s)) as f32
+            } else {
+                25.0
+            };
+            let frames = rows
+                .into_iter()
+                .map(|r| {
+                    let Some(p) = r.points else { return Ok(None) };
+                    let v: Vec<Vector2<f64>> =
+                        p.iter().map(|q| Vector2::new(q[0] as f64, q[1] as f64)).collect();
+                    match v.len() {
+                        68 => Ok(Some(Frame2d { landmarks: v, irises: None })),
+                        70 => Ok(Some(Frame2d { landmarks: v[..68].to_vec(), irises: Some((v[68], v[69])) })),
+                        n => Err(bad(format!("frame {}: expected 68 or 70 points, found {n}", r.index))),
+                    }
+                })
+                .collect::<Result<Vec<_>>>()?;
+            Track2d { fps, frames }
+        } else {
+            let t: TrackJson = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+            let frames = t
+                .frames
+                .into_iter()
+                .enumerate()
+                .map(|(i, f)| {
+                    let Some(f) = f else { return Ok(None) };
+                    if f.landmarks.len() != 68 {
+                        return Err(bad(format!(
+                            "frame {i}: expected 68 landmarks, found {}",
+                            f.landmarks.len()
+                        )));
+                    }
+                    Ok(Some(Frame2d {
+                        landmarks: f.landmarks.iter().map(|p| Vector2::new(p[0], p[1])).collect(),
+                        irises: f.irises.map(|ir| {
+                            (Vector2::new(ir.left[0], ir.left[1]), Vector2::new(ir.right[0], ir.right[1]))
+                        }),
+                    }))
+                })
+                .collect::<Result<Vec<_>>>()?;
+            Track2d { fps: t.fps, frames }
+        };
+        if !(track.fps.is_finite() && track.fps > 0.0) {
+            return Err(bad(format!("frame rate {} is not positive", track.fps)));
+        }
+        for (i, f) in track.frames.iter().enumerate() {
+            if let Some(f) = f {
+                let all = f.landmarks.iter().chain(f.irises.iter().flat_map(|(a, b)| [a, b]));
+                if !all.into_iter().all(|p| p.x.is_finite() && p.y.is_finite()) {
+                    return Err(bad(format!("frame {i}: a coordinate is not a finite number")));
+                }
+            }
+        }
+        Ok(track)
+    }
+
+    fn as_landmarks68(&self) -> Vec<Option<track::Landmarks68>> {
+        self.frames
+            .iter()
+            .map(|f| {
+                f.as_ref().map(|f| track::Landmarks68 {
+                    points: f.landmarks.iter().map(|p| [p.x as f32, p.y as f32]).collect(),
+                })
+            })
+            .collect()
+    }
+
+    /// The neutral frame: `given` if set (checked), else [`select_neutral`].
+    pub fn neutral_frame(&self, given: Option<usize>) -> Result<usize> {
+        match given {
+            Some(n) => match self.frames.get(n) {
+                Some(Some(_)) => Ok(n),
+                Some(None) => Err(ReconError::Failed {
+                    what: "neutral frame",
+                    reason: format!("frame {n} has no face"),
+                }),
+                None => Err(ReconError::Failed {
+                    what: "neutral frame",
+                    reason: format!("frame {n} is past the last frame ({})", self.frames.len()),
+                }),
+            },
+            None => {
+                let lm = self.as_landmarks68();
+                let refs: Vec<Option<&track::Landmarks68>> = lm.iter().map(|l| l.as_ref()).collect();
+                select_neutral(&refs)
+                    .map(|c| c.frame)
+                    .ok_or(ReconError::Failed { what: "neutral frame", reason: "no frame has a face".into() })
+            }
+        }
+    }
+}
+
+/// The result of an extraction.
+#[derive(Clone, Debug)]
+pub struct Extraction {
+    pub faps: FapSequence,
+    pub neutral_frame: usize,
+    pub neutral: NeutralFace,
+    /// Frames with a face whose FAPs could not be computed, with the reason.
+    pub skipped: Vec<(usize, String)>,
+}
+
+fn with_irises(model: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    let mut m = model.to_vec();
+    let (l, r) = crate::faps::eye_centres(model).unwrap_or((Vector3::zeros(), Vector3::zeros()));
+    m.push(l);
+    m.push(r);
+    m
+}
+
+fn pixels_of(f: &Frame2d) -> Vec<Option<Vector2<f64>>> {
+    let mut px: Vec<Option<Vector2<f64>>> = f.landmarks.iter().map(|p| Some(*p)).collect();
+    let (l, r) = match f.irises {
+        Some((l, r)) => (Some(l), Some(r)),
+        None => (None, None),
+    };
+    px.push(l);
+    px.push(r);
+    px
+}
+
+/// One calibrated view: head pose by PnP, depth of the non-rigid points from the subject's neutral
+/// 3-D shape (the neutral frame lifted onto `model`).
+pub fn extract_single_view(
+    camera: &Camera,
+    track: &Track2d,
+    neutral_frame: Option<usize>,
+    model: &FaceModel3d,
+) -> Result<Extraction> {
+    let n0 = track.neutral_frame(neutral_frame)?;
+    let weights = {
+        let mut w = rigid_weights().to_vec();
+        w.extend([0.0, 0.0]);
+        w
+    };
+    let base = with_irises(&model.points);
+    let f0 = track.frames[n0].as_ref().expect("checked by neutral_frame");
+    let px0 = pixels_of(f0);
+    let pose0 = solve_pnp(
+        camera,
+        &base,
+        &px0,
+        &PnpOptions { weights: Some(weights.clone()), ..PnpOptions::default() },
+    )?;
+    let lifted0 = lift_single_view(camera, &pose0, &base, &px0);
+    let lm0: Vec<Vector3<f64>> =
+        (0..68).map(|i| lifted0[i].unwrap_or_else(|| pose0.apply(&base[i]))).collect();
+    let ir0 = match (lifted0[68], lifted0[69]) {
+        (Some(l), Some(r)) => Some((l, r)),
+        _ => None,
+    };
+    let neutral = NeutralFace::from_camera_landmarks(&lm0, ir0, &model.points)?;
+    let subject = with_irises(neutral.landmarks.as_deref().unwrap_or(&model.points));
+    let subject = match (neutral.points.get(&fba::fp(3, 5)), neutral.points.get(&fba::fp(3, 6))) {
+        (Some(l), Some(r)) => {
+            let mut s = subject;
+            s[68] = *l;
+            s[69] = *r;
+            s
+        }
+        _ => subject,
+    };
+    // Per frame, pose from the landmarks that no FAP moves (the subject's own neutral shape is known).
+    let weights = {
+        let mut w = crate::faps::pose_weights().to_vec();
+        w.extend([0.0, 0.0]);
+        w
+    };
+    let mut seq = FapSequence::new("recon extract (one view)", track.fps);
+    let mut skipped = Vec::new();
+    let mut previous: Option<HeadPose> = None;
+    for (i, f) in track.frames.iter().enumerate() {
+        let Some(f) = f else {
+            seq.frames.push(FapFrame::default());
+            continue;
+        };
+        let px = pixels_of(f);
+        let opts = PnpOptions { weights: Some(weights.clone()), initial: previous, ..PnpOptions::default() };
+        let result = solve_pnp(camera, &subject, &px, &opts).and_then(|pose| {
+            let lifted = lift_single_view(camera, &pose, &subject, &px);
+            let lm: Vec<Vector3<f64>> =
+                (0..68).map(|k| lifted[k].unwrap_or_else(|| pose.apply(&subject[k]))).collect();
+            let ir = match (lifted[68], lifted[69]) {
+                (Some(l), Some(r)) => Some((l, r)),
+                _ => None,
+            };
+            let (frame, _) = extract_faps_from_landmarks(&neutral, &lm, ir)?;
+            Ok((pose, frame))
+        });
+        match result {
+            Ok((pose, frame)) => {
+                previous = Some(pose);
+                seq.frames.push(frame);
+            }
+            Err(e) => {
+                skipped.push((i, e.to_string()));
+                seq.frames.push(FapFrame::default());
+            }
+        }
+    }
+    Ok(Extraction { faps: seq, neutral_frame: n0, neutral, skipped })
+}
+
+/// 68 landmarks and optional (left, right) irises in 3-D.
+type Points3dFrame = (Vec<Vector3<f64>>, Option<(Vector3<f64>, Vector3<f64>)>);
+
+/// Two synchronised calibrated views: per-frame triangulation of the 68 landmarks and irises.
+pub fn extract_stereo(
+    rig: &StereoRig,
+    left: &Track2d,
+    right: &Track2d,
+    neutral_frame: Option<usize>,
+    model: &FaceModel3d,
+) -> Result<Extraction> {
+    if left.frames.len() != right.frames.len() {
+        return Err(ReconError::LengthMismatch {
+            what: "stereo tracks (frames)",
+            a: left.frames.len(),
+            b: right.frames.len(),
+        });
+    }
+    let n0 = left.neutral_frame(neutral_frame)?;
+    let points_of = |i: usize| -> Result<Points3dFrame> {
+        let (Some(a), Some(b)) = (&left.frames[i], &right.frames[i]) else {
+            return Err(ReconError::Failed {
+                what: "stereo frame",
+                reason: format!("frame {i}: no face in one of the views"),
+            });
+        };
+        let pts = triangulate_pixels(&rig.left, &rig.right, &a.landmarks, &b.landmarks, 3)?;
+        let lm = pts
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                p.map(|p| rig.left.to_camera_frame(&p)).ok_or(ReconError::Failed {
+                    what: "stereo frame",
+                    reason: format!("frame {i}: landmark {k} cannot be triangulated"),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let irises = match (a.irises, b.irises) {
+            (Some((al, ar)), Some((bl, br))) => {
+                let ir = triangulate_pixels(&rig.left, &rig.right, &[al, ar], &[bl, br], 3)?;
+                match (ir[0], ir[1]) {
+                    (Some(l), Some(r)) => Some((rig.left.to_camera_frame(&l), rig.left.to_camera_frame(&r))),
+                    _ => None,
+                }
+            }
+            _ => None,
+        };
+        Ok((lm, irises))
+    };
+    let (lm0, ir0) = points_of(n0)?;
+    let neutral = NeutralFace::from_camera_landmarks(&lm0, ir0, &model.points)?;
+    let mut seq = FapSequence::new("recon extract (stereo)", left.fps);
+    let mut skipped = Vec::new();
+    for i in 0..left.frames.len() {
+        if left.frames[i].is_none() && right.frames[i].is_none() {
+            seq.frames.push(FapFrame::default());
+            continue;
+        }
+        match points_of(i).and_then(|(lm, ir)| extract_faps_from_landmarks(&neutral, &lm, ir)) {
+            Ok((frame, _)) => seq.frames.push(frame),
+            Err(e) => {
+                skipped.push((i, e.to_string()));
+                seq.frames.push(FapFrame::default());
+            }
+        }
+    }
+    Ok(Extraction { faps: seq, neutral_frame: n0, neutral, skipped })
+}
+
+/// Landmarks whose 3-D positions fix the scale of [`sfm_neutral`] (the paper hand-labels six):
+/// outer eye corners, nose tip, mouth corners, chin.
+pub const SCALE_LANDMARKS: [usize; 6] = [36, 45, 30, 48, 54, 8];
+
+/// The result of [`sfm_neutral`].
+#[derive(Clone, Debug)]
+pub struct SfmResult {
+    /// 3-D landmarks in the frame of `known` (model units), `None` where not reconstructed.
+    pub landmarks: Vec<Option<Vector3<f64>>>,
+    pub rotation_deg: f64,
+    pub reprojection_rms_px: f64,
+    /// RMS residual of the six-point similarity fit (model units).
+    pub scale_fit_rms: f64,
+    pub inliers: usize,
+}
+
+/// Two-view reconstruction of a face from two frames of one camera with different head poses, as the
+/// paper does; the scale and frame come from the [`SCALE_LANDMARKS`] of `known`.
+pub fn sfm_neutral(
+    camera: &Camera,
+    track: &Track2d,
+    frame_a: usize,
+    frame_b: usize,
+    known: &FaceModel3d,
+    opts: &TwoViewOptions,
+) -> Result<SfmResult> {
+    let get = |i: usize| -> Result<&Frame2d> {
+        track.frames.get(i).and_then(|f| f.as_ref()).ok_or(ReconError::Failed {
+            what: "two-view reconstruction",
+            reason: format!("frame {i} has no face or does not exist"),
+        })
+    };
+    let (a, b) = (get(frame_a)?, get(frame_b)?);
+    let rec = reconstruct(camera, &a.landmarks, &b.landmarks, opts)?;
+    let known_pts: Vec<(usize, Vector3<f64>)> =
+        SCALE_LANDMARKS.iter().map(|&i| (i, known.points[i])).collect();
+    let (fit, pts) = rec.scaled_to(&known_pts)?;
+    Ok(SfmResult {
+        landmarks: pts,
+        rotation_deg: rec.pose.rotation.angle().to_degrees(),
+        reprojection_rms_px: rec.reprojection_rms_px,
+        scale_fit_rms: fit.rms,
+        inliers: rec.inliers.iter().filter(|&&v| v).count(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Intrinsics;
+    use crate::pnp::HeadAngles;
+    use crate::synthetic::{self, Rng};
+
+    fn synthetic_track(cam: &Camera, n: usize, rng: &mut Rng) -> (Track2d, Vec<HeadAngles>) {
+        let model = FaceModel3d::default_face().points;
+        let base = with_irises(&model);
+        let mut frames = Vec::new();
+        let mut angles = Vec::new();
+        for k in 0..n {
+            let a = if k == 0 {
+                HeadAngles { pitch: 0.0, yaw: 0.0, roll: 0.0 }
+            } else {
+                HeadAngles {
+                    pitch: rng.uniform(-0.2, 0.2),
+                    yaw: rng.uniform(-0.3, 0.3),
+                    roll: rng.uniform(-0.1, 0.1),
+                }
+            };
+            let pose = HeadPose::from_angles(&a, Vector3::new(0.0, 0.0, 600.0));
+            let mut pts = base.clone();
+            if k % 2 == 1 {
+                // Open the jaw: chin and lower lip down 8 mm.
+                for i in (6..11).chain(55..60).chain(65..68) {
+                    pts[i].y -= 8.0;
+                }
+            }
+            let world: Vec<Vector3<f64>> = pts.iter().map(|p| pose.apply(p)).collect();
+            let px = synthetic::observe(cam, &world, 0.0, rng).unwrap();
+            frames.push(Some(Frame2d { landmarks: px[..68].to_vec(), irises: Some((px[68], px[69])) }));
+            angles.push(a);
+        }
+        (Track2d { fps: 25.0, frames }, angles)
+    }
+
+    #[test]
+    fn single_view_extraction_recovers_pose_and_jaw() {
+        let cam = Camera::new(Intrinsics::new(900.0, 900.0, 320.0, 240.0));
+        let mut rng = Rng::seeded(9);
+        let (track, angles) = synthetic_track(&cam, 8, &mut rng);
+        let out = extract_single_view(&cam, &track, Some(0), &FaceModel3d::default_face()).unwrap();
+        assert!(out.skipped.is_empty(), "{:?}", out.skipped);
+        let mns0 = out.neutral.fapu.mns as f64;
+        for (k, f) in out.faps.frames.iter().enumerate() {
+            let au = angles[k].to_au();
+            for (j, n) in [48u8, 49, 50].into_iter().enumerate() {
+                assert!(
+                    (f.get(n).unwrap() as f64 - au[j]).abs() < 5.0,
+                    "frame {k} FAP {n}: {:?} vs {}",
+                    f.get(n),
+                    au[j]
+                );
+            }
+            let jaw = f.get(3).unwrap() as f64;
+            let expected = if k % 2 == 1 { 8.0 / mns0 } else { 0.0 };
+            assert!(
+                (jaw - expected).abs() < 0.01 * expected.max(10.0),
+                "frame {k}: open_jaw {jaw} vs {expected}"
+            );
+        }
+        // Automatic neutral choice picks a closed-mouth frame.
+        let auto = track.neutral_frame(None).unwrap();
+        assert_eq!(auto % 2, 0);
+    }
+
+    #[test]
+    fn stereo_extraction_matches_single_view_truth() {
+        let left = Camera::new(Intrinsics::new(900.0, 900.0, 320.0, 240.0));
+        let right = left.clone().with_pose(
+            nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), -0.15),
+            Vector3::new(-120.0, 0.0, 0.0),
+        );
+        let rig = StereoRig { left: left.clone(), right: right.clone() };
+        let mut rng = Rng::seeded(9);
+        let (tl, angles) = synthetic_track(&left, 6, &mut rng);
+        let mut rng = Rng::seeded(9);
+        let (tr, _) = synthetic_track(&right, 6, &mut rng);
+        let out = extract_stereo(&rig, &tl, &tr, Some(0), &FaceModel3d::default_face()).unwrap();
+        assert!(out.skipped.is_empty(), "{:?}", out.skipped);
+        for (k, f) in out.faps.frames.iter().enumerate() {
+            let au = angles[k].to_au();
+            assert!((f.get(49).unwrap() as f64 - au[1]).abs() < 5.0, "frame {k}");
+            let expected = if k % 2 == 1 { 8.0 / out.neutral.fapu.mns as f64 } else { 0.0 };
+            assert!((f.get(3).unwrap() as f64 - expected).abs() < 0.01 * expected.max(10.0));
+        }
+    }
+
+    #[test]
+    fn track_files_load_and_report_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.json");
+        let pts: Vec<[f64; 2]> = (0..68).map(|i| [i as f64, 2.0 * i as f64]).collect();
+        let json = serde_json::json!({ "fps": 30, "frames": [ { "landmarks": pts }, null ] });
+        std::fs::write(&path, json.to_string()).unwrap();
+        let t = Track2d::load(&path).unwrap();
+        assert_eq!(t.frames.len(), 2);
+        assert!(t.frames[1].is_none());
+        assert_eq!(t.neutral_frame(Some(0)).unwrap(), 0);
+        assert!(t.neutral_frame(Some(1)).unwrap_err().to_string().contains("no face"));
+        let short = serde_json::json!({ "frames": [ { "landmarks": [[1.0, 2.0]] } ] });
+        std::fs::write(&path, short.to_string()).unwrap();
+        let e = Track2d::load(&path).unwrap_err().to_string();
+        assert!(e.contains("t.json") && e.contains("68"), "{e}");
+        let csv = dir.path().join("t.csv");
+        let rows = vec![
+            track::io::SequenceRow {
+                index: 0,
+                time_s: 0.0,
+                points: Some((0..70).map(|i| [i as f32, 1.0]).collect()),
+            },
+            track::io::SequenceRow { index: 1, time_s: 0.04, points: None },
+        ];
+        std::fs::write(&csv, track::io::format_sequence_csv(&rows, 70)).unwrap();
+        let t = Track2d::load(&csv).unwrap();
+        assert!((t.fps - 25.0).abs() < 1e-3);
+        assert!(t.frames[0].as_ref().unwrap().irises.is_some());
+    }
+
+    #[test]
+    fn sfm_recovers_the_face_from_two_head_poses() {
+        let mut rng = Rng::seeded(4);
+        let cam = Camera::new(Intrinsics::new(800.0, 800.0, 320.0, 240.0));
+        let model = FaceModel3d::default_face();
+        let scene = synthetic::head_motion_pair(&mut rng, &cam, &model.points, 0.3, 0.4);
+        let cam2 = cam.clone().with_pose(scene.motion.rotation, scene.motion.translation);
+        let pa = synthetic::observe(&cam, &scene.points, 0.0, &mut rng).unwrap();
+        let pb = synthetic::observe(&cam2, &scene.points, 0.0, &mut rng).unwrap();
+        let track = Track2d {
+            fps: 25.0,
+            frames: vec![
+                Some(Frame2d { landmarks: pa, irises: None }),
+                Some(Frame2d { landmarks: pb, irises: None }),
+            ],
+        };
+        let out = sfm_neutral(&cam, &track, 0, 1, &model, &TwoViewOptions::default()).unwrap();
+        for (p, q) in out.landmarks.iter().zip(&model.points) {
+            assert!((p.unwrap() - q).norm() < 1e-5);
+        }
+        assert!(sfm_neutral(&cam, &track, 0, 5, &model, &TwoViewOptions::default()).is_err());
+    }
+}
