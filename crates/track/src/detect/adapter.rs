@@ -35,6 +35,13 @@ pub struct BoxAdapter {
 /// (it reaches above the brows).
 pub const LANDMARKS_TO_DLIB: BoxAdapter = BoxAdapter { dx: -0.0418, dy: -0.1049, kw: 1.0974, kh: 1.0967 };
 
+/// SeetaFace ([`super::SeetaDetector`], default parameters) box → dlib HOG box, fitted on the 787
+/// LFPW train faces it finds (targets from [`LANDMARKS_TO_DLIB`]). Mean IoU with the dlib-convention box
+/// goes from 0.776 to 0.835 and the centre error from 9.2% to 5.8% of the box scale (0.780 → 0.836 and
+/// 9.0% → 5.8% held out: fit on even-numbered images, scored on odd). Reproduce with
+/// `cargo test -p track --release --test detect -- --ignored measure_seeta --nocapture`.
+pub const SEETA_TO_DLIB: BoxAdapter = BoxAdapter { dx: -0.0389, dy: 0.0619, kw: 0.9847, kh: 0.9841 };
+
 impl BoxAdapter {
     /// The map that changes nothing.
     pub const IDENTITY: BoxAdapter = BoxAdapter { dx: 0.0, dy: 0.0, kw: 1.0, kh: 1.0 };

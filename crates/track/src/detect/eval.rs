@@ -333,3 +333,37 @@ pub fn fit_landmarks_to_dlib(
     let err = mean_error(pairs.iter().map(|(b, r)| (adapter.apply(b), *r)));
     Ok((adapter, pairs.len(), err))
 }
+
+/// The py-feat clips (under `video/py-feat/` of the data folder) and their frames without a face:
+/// `no_face.mp4` throughout; the mixed clips cut between a talking face and a cartoon title with black
+/// frames between (frame ranges found from the mean luma and by looking at the frames).
+pub const NO_FACE_CLIPS: &[(&str, usize, usize)] =
+    &[("no_face.mp4", 0, usize::MAX), ("face_noface.mov", 80, 169), ("noface_face.mov", 0, 92)];
+
+/// Everything measured for one detector on the shared data folder.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct DetectorEvaluation {
+    pub lfpw_train: DetectionReport,
+    pub menpo: DetectionReport,
+    pub false_positives: Vec<FalsePositiveReport>,
+    /// Detector → dlib box map fitted on the LFPW train matches.
+    pub adapter: Option<AdapterFit>,
+}
+
+/// Runs [`detection_rate`] on `landmarks/lfpw-train` (at most `limit` images) and `landmarks/menpo`,
+/// [`false_positives`] on [`NO_FACE_CLIPS`], and [`fit_adapter`], with `data` the shared data folder.
+pub fn evaluate(
+    data: &Path,
+    detector: &mut dyn FaceDetector,
+    limit: Option<usize>,
+) -> Result<DetectorEvaluation, EvalError> {
+    let rule = MatchRule::default();
+    let lfpw_train = detection_rate(&data.join("landmarks/lfpw-train"), detector, rule, limit)?;
+    let menpo = detection_rate(&data.join("landmarks/menpo"), detector, rule, None)?;
+    let mut fps = Vec::new();
+    for (clip, a, b) in NO_FACE_CLIPS {
+        fps.push(false_positives(&data.join("video/py-feat").join(clip), detector, Some(*a..*b))?);
+    }
+    let adapter = fit_adapter(&lfpw_train);
+    Ok(DetectorEvaluation { lfpw_train, menpo, false_positives: fps, adapter })
+}

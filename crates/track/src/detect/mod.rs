@@ -11,6 +11,8 @@
 //! - [`seeta::SeetaDetector`]: SeetaFace's funnel-structured cascade (Wu et al., "Funnel-structured
 //!   cascade for multi-view face detection with alignment awareness", 2016) through the pure-Rust
 //!   `rustface` 0.1.7 port; its BSD-2 model (1.2 MB) ships in `models/` and is compiled in.
+//! - [`haar::HaarDetector`]: a pure-Rust evaluator of OpenCV's Haar cascades (Viola–Jones), reading
+//!   Debian `opencv-data`'s XML (frontal face alt2 by default; the eye cascades load the same way).
 //!
 //! Every detector returns all faces in the frame, sorted largest first (ties by score); the tracker
 //! follows the first one unless told otherwise.
@@ -20,6 +22,7 @@
 
 pub mod adapter;
 pub mod eval;
+pub mod haar;
 pub mod seeta;
 
 use image::GrayImage;
@@ -27,6 +30,7 @@ use image::GrayImage;
 use crate::landmarks::FaceBox;
 
 pub use adapter::BoxAdapter;
+pub use haar::{HaarCascade, HaarDetector, HaarParams};
 pub use seeta::{SeetaDetector, SeetaParams};
 
 /// One detected face.
