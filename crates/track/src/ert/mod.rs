@@ -301,6 +301,30 @@ impl ShapePredictor {
     /// what costs, and this hides their memory latency.
     #[inline]
     fn accumulate(cascade: &Cascade, leaves: &[f32], values: &[u8], shape: &mut [f32; SHAPE_LEN]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU supports AVX (checked just above).
+            unsafe { Self::accumulate_avx(cascade, leaves, values, shape) };
+            return;
+        }
+        Self::accumulate_body::<32>(cascade, leaves, values, shape);
+    }
+
+    /// [`accumulate`](Self::accumulate) compiled for AVX: 256-bit adds, 64 floats (8 registers) per
+    /// column block. Same operations in the same order, so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn accumulate_avx(cascade: &Cascade, leaves: &[f32], values: &[u8], shape: &mut [f32; SHAPE_LEN]) {
+        Self::accumulate_body::<64>(cascade, leaves, values, shape);
+    }
+
+    #[inline(always)]
+    fn accumulate_body<const W: usize>(
+        cascade: &Cascade,
+        leaves: &[f32],
+        values: &[u8],
+        shape: &mut [f32; SHAPE_LEN],
+    ) {
         const BLOCK: usize = 64;
         let ns = cascade.splits_per_tree;
         let leaf_stride = (ns + 1) * SHAPE_LEN;
@@ -321,14 +345,15 @@ impl ShapePredictor {
                 *off = t * leaf_stride + (i - ns) * SHAPE_LEN;
                 prefetch(&leaves[*off..*off + SHAPE_LEN]);
             }
-            // Column blocks of the shape stay in registers across the block's trees (32 floats = 8
-            // independent SSE add chains, enough to hide the add latency); per coordinate the adds
-            // still happen in tree order.
+            // Column blocks of W floats of the shape stay in registers across the block's trees (8
+            // independent add chains, enough to hide the add latency); per coordinate the adds still
+            // happen in tree order.
             let offsets = &offsets[..block];
-            add_leaves::<32>(shape, 0, leaves, offsets);
-            add_leaves::<32>(shape, 32, leaves, offsets);
-            add_leaves::<32>(shape, 64, leaves, offsets);
-            add_leaves::<32>(shape, 96, leaves, offsets);
+            let mut start = 0;
+            while start + W <= 128 {
+                add_leaves::<W>(shape, start, leaves, offsets);
+                start += W;
+            }
             add_leaves::<8>(shape, 128, leaves, offsets);
             tree += block;
         }

@@ -292,3 +292,61 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn every_accumulate_path_gives_the_same_bits() {
+    // 3 cascades × 70 trees of depth 2 (more than one 64-tree block) with pseudo-random leaves.
+    let mut m = Model::simple();
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut rnd = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+    };
+    m.forests = (0..3)
+        .map(|_| {
+            (0..70)
+                .map(|t| {
+                    let splits = vec![(0, 1, rnd() * 50.0), (1, 0, rnd() * 50.0), ((t % 2) as u64, 1, rnd())];
+                    let leaves = (0..4).map(|_| (0..SHAPE_LEN).map(|_| rnd() * 1e-3).collect()).collect();
+                    (splits, leaves)
+                })
+                .collect()
+        })
+        .collect();
+    m.anchors = vec![vec![0, 1]; 3];
+    m.deltas = vec![vec![[0.1, 0.0], [0.0, 0.05]]; 3];
+    let sp = load(&m).unwrap();
+    for (v0, v1) in [(0u8, 0u8), (200, 10), (10, 200), (128, 127)] {
+        let values = [v0, v1];
+        for c in &sp.cascades {
+            let leaves = &sp.leaves[c.leaf_base..];
+            let mut a = sp.initial_shape;
+            let mut b = sp.initial_shape;
+            let mut d = sp.initial_shape;
+            ShapePredictor::accumulate(c, leaves, &values, &mut a);
+            ShapePredictor::accumulate_body::<32>(c, leaves, &values, &mut b);
+            ShapePredictor::accumulate_body::<64>(c, leaves, &values, &mut d);
+            // Reference: tree by tree, coordinate by coordinate.
+            let mut r = sp.initial_shape;
+            for t in 0..c.trees {
+                let s = &c.splits[t * c.splits_per_tree..(t + 1) * c.splits_per_tree];
+                let mut i = 0;
+                while i < s.len() {
+                    let left =
+                        (values[s[i].idx1 as usize] as f32 - values[s[i].idx2 as usize] as f32) > s[i].thresh;
+                    i = if left { 2 * i + 1 } else { 2 * i + 2 };
+                }
+                let off = (t * (c.splits_per_tree + 1) + i - s.len()) * SHAPE_LEN;
+                for k in 0..SHAPE_LEN {
+                    r[k] += leaves[off + k];
+                }
+            }
+            let bits = |x: &[f32; SHAPE_LEN]| x.map(f32::to_bits);
+            assert_eq!(bits(&a), bits(&r));
+            assert_eq!(bits(&b), bits(&r));
+            assert_eq!(bits(&d), bits(&r));
+        }
+    }
+}
