@@ -2,39 +2,108 @@
 //!
 //! Run: `cargo bench -p track --bench ert`. Needs dlib's model (Debian `libdlib-data`) and the LFPW
 //! image of the conformance fixture; skips with a message if either is missing.
+//!
+//! Two groups: `ert` is criterion's usual wall-clock time; `ert_cpu` measures the benchmark thread's
+//! CPU time (`CLOCK_THREAD_CPUTIME_ID`, Linux), which stays meaningful on a loaded machine where the
+//! thread is descheduled part of the time. Compare with dlib's own predictor on the same face and box:
+//! `bench/.venv/bin/python bench/dlib_landmark_speed.py ../shared/data/landmarks/lfpw-train`.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, Criterion};
+use image::GrayImage;
 use track::ert::{face_box_from_dlib, grey_like_dlib, ShapePredictor};
+use track::FaceBox;
 
 fn data_dir() -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/landmarks/lfpw-train")).to_path_buf()
 }
 
-fn bench_ert(c: &mut Criterion) {
+/// Model, grey image and dlib's HOG box for image_0001 (tests/fixtures/ert_dlib_reference.json).
+fn setup() -> Option<(PathBuf, ShapePredictor, GrayImage, FaceBox)> {
     let model = ShapePredictor::default_path();
     if !model.exists() {
         eprintln!("skipping ERT benches: {} missing (apt-get install libdlib-data)", model.display());
-        return;
+        return None;
     }
     let image_path = data_dir().join("image_0001.jpg");
     let Ok(img) = image::open(&image_path) else {
         eprintln!("skipping ERT benches: cannot read {}", image_path.display());
-        return;
+        return None;
     };
-    let grey = grey_like_dlib(&img.to_rgb8());
-    // dlib's HOG box for this image (tests/fixtures/ert_dlib_reference.json).
-    let face = face_box_from_dlib(97, 180, 283, 366);
     let sp = ShapePredictor::load(&model).expect("load dlib model");
+    Some((model, sp, grey_like_dlib(&img.to_rgb8()), face_box_from_dlib(97, 180, 283, 366)))
+}
 
-    let mut g = c.benchmark_group("ert");
+fn bench_ert<M: Measurement>(c: &mut Criterion<M>, group: &str) {
+    let Some((model, sp, grey, face)) = setup() else { return };
+    let mut g = c.benchmark_group(group);
     g.bench_function("predict_one_face", |b| b.iter(|| sp.predict(std::hint::black_box(&grey), &face)));
     g.sample_size(10).measurement_time(Duration::from_secs(8));
     g.bench_function("load_68_model", |b| b.iter(|| ShapePredictor::load(&model).expect("load")));
     g.finish();
 }
 
-criterion_group!(benches, bench_ert);
-criterion_main!(benches);
+fn wall(c: &mut Criterion) {
+    bench_ert(c, "ert");
+}
+
+fn cpu(c: &mut Criterion<ThreadCpu>) {
+    bench_ert(c, "ert_cpu");
+}
+
+/// CPU time of the calling thread, in nanoseconds.
+struct ThreadCpu;
+
+fn thread_cpu_ns() -> u64 {
+    #[cfg(target_os = "linux")]
+    {
+        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant libc supports.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+        ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        // No portable thread clock: fall back to wall time.
+        static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+        START.get_or_init(std::time::Instant::now).elapsed().as_nanos() as u64
+    }
+}
+
+static WALL: WallTime = WallTime;
+
+impl Measurement for ThreadCpu {
+    type Intermediate = u64;
+    type Value = u64;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, start: u64) -> u64 {
+        thread_cpu_ns().saturating_sub(start)
+    }
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        // Values are nanoseconds, like wall time.
+        WALL.formatter()
+    }
+}
+
+criterion_group!(wall_benches, wall);
+criterion_group! {
+    name = cpu_benches;
+    config = Criterion::default().with_measurement(ThreadCpu);
+    targets = cpu
+}
+criterion_main!(wall_benches, cpu_benches);
