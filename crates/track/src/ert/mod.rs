@@ -4,10 +4,11 @@
 //!
 //! It supplies the 68 iBUG landmarks that the paper's §III tracking stage needs per frame (the paper's
 //! own coarse-to-fine ASM is the second method). [`ShapePredictor::load`] reads and validates dlib's
-//! serialisation (see [`dlib_format`](self) notes in the source: dlib's compact integer/float encoding);
-//! [`ShapePredictor::predict`] runs the cascade exactly as `dlib::shape_predictor::operator()` does, so
-//! for the same grey image and box it reproduces dlib's landmarks (tested against the dlib Python wheel
-//! in `tests/ert_dlib.rs`):
+//! serialisation (the byte format — dlib's compact integer/float encoding — is documented in the
+//! private `dlib_format` submodule); [`ShapePredictor::predict`] runs the cascade exactly as
+//! `dlib::shape_predictor::operator()` does, so for the same grey image and box it reproduces dlib's
+//! landmarks (`tests/ert_dlib.rs`: 20 LFPW faces, 1360 points, identical to the dlib 20.0 Python wheel
+//! after dlib's rounding and within 4e-5 px of dlib's unrounded positions):
 //!
 //! 1. the shape starts as the model's mean shape, expressed in the box's normalised frame;
 //! 2. per cascade level, the similarity transform (Umeyama least squares, rotation + uniform scale)
@@ -33,6 +34,13 @@
 //!
 //! dlib rounds its output parts to integer pixels. [`ShapePredictor::predict`] returns the unrounded
 //! positions (better for tracking and jitter); rounding them with `floor(v + 0.5)` gives dlib's points.
+//!
+//! ## Speed
+//!
+//! The leaves (65 MB, one 544-byte increment read per tree, 7500 trees) dominate: trees are traversed
+//! in blocks with their leaves prefetched, then summed with the shape held in registers (AVX when the
+//! CPU has it), from huge-page-backed storage. `cargo bench -p track --bench ert` reports wall and
+//! thread-CPU time per face and for loading; `bench/dlib_landmark_speed.py` times dlib on the same face.
 //!
 //! ## Grey conversion
 //!

@@ -350,3 +350,26 @@ fn every_accumulate_path_gives_the_same_bits() {
         }
     }
 }
+
+#[test]
+fn odd_boxes_and_images_never_panic() {
+    let sp = load(&Model::simple()).unwrap();
+    let img = GrayImage::from_pixel(40, 30, image::Luma([9]));
+    let empty = GrayImage::new(0, 0);
+    let boxes = [
+        FaceBox { left: f32::NAN, top: 0.0, width: 10.0, height: 10.0 },
+        FaceBox { left: 0.0, top: 0.0, width: 0.0, height: 0.0 },
+        FaceBox { left: -1e30, top: 1e30, width: 1e30, height: -5.0 },
+        FaceBox { left: f32::INFINITY, top: 0.0, width: f32::INFINITY, height: 1.0 },
+        FaceBox { left: 1e6, top: 1e6, width: 50.0, height: 50.0 },
+    ];
+    for face in &boxes {
+        for im in [&img, &empty] {
+            assert_eq!(sp.predict(im, face).points.len(), 68);
+        }
+    }
+    // A box entirely outside the image reads only zeros: 0 − 0 > 10 is false → right leaf.
+    let out = sp.predict(&img, &boxes[4]);
+    let m = Model::simple();
+    assert!((out.points[3][0] - (1e6 + 49.0 * (m.initial[6] - 0.05))).abs() < 0.1);
+}
