@@ -6,14 +6,18 @@
 //! - [`binding`]: FDP bindings (JSON), FAPUs, the automatic binder from 68 3-D landmarks.
 //! - [`deform`]: the FAP engine (per-FAP displacement basis, rotations); [`highlevel`]: visemes and
 //!   expressions as FAP vectors.
-//! - [`render`]: headless CPU rasteriser; [`video`]: PNG / MP4 (ffmpeg) / GIF output.
+//! - [`render`]: headless CPU rasteriser; [`video`]: PNG / MP4 (ffmpeg) / GIF output;
+//!   [`gltf`]: GLB export with one morph target per animated FAP.
+//! - [`player`]: plays a FAP sequence on a model into video frames and/or a GLB file.
 
 pub mod binding;
 pub mod deform;
 pub mod error;
+pub mod gltf;
 pub mod highlevel;
 pub mod mesh;
 pub mod models;
+pub mod player;
 pub mod render;
 pub mod video;
 pub mod wfm;

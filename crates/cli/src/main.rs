@@ -3,6 +3,7 @@
 //! One subcommand per job, each in its own `cmd_*` module. Exit codes: 0 success, 1 a user error
 //! (the message names the input and what was wrong), 2 an internal error.
 
+mod cmd_animate;
 mod cmd_fap;
 mod exit;
 mod plot;
@@ -33,11 +34,17 @@ enum Command {
     /// Inspect, convert and plot MPEG-4 FAP streams (.fap, .json, .csv).
     #[command(subcommand)]
     Fap(cmd_fap::FapCommand),
+    /// Play a FAP stream on a 3-D face: MP4 / GIF / PNG frames, glTF export.
+    Animate(cmd_animate::AnimateArgs),
+    /// Render one expression or viseme of a 3-D face as PNG.
+    Pose(cmd_animate::PoseArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Fap(c) => cmd_fap::run(c),
+        Command::Animate(a) => cmd_animate::run(&a),
+        Command::Pose(a) => cmd_animate::run_pose(&a),
     }
 }
 

@@ -1,0 +1,453 @@
+//! glTF 2.0 binary (GLB) export of an animated face (Khronos glTF 2.0 specification §3.7 morph
+//! targets, §3.11 animations, §4.4 GLB container).
+//!
+//! The neutral mesh becomes one primitive (vertices split at texture seams so that every vertex has
+//! one UV); every FAP that the sequence animates and the model can show becomes one morph target —
+//! its displacement basis scaled by the largest |value| the sequence reaches, so the animated weight
+//! is `value / max|value|` in −1..1. Eyeball rotations are exported as linearised morph targets (the
+//! tangent of the rotation at zero, exact for the small angles eyes make). Head pitch/yaw/roll
+//! (FAPs 48–50) animate the rotation of a pivot node placed at FDP 7.1, parent of the mesh node.
+//! The texture (if any) is embedded as PNG; untextured models carry their albedo as `COLOR_0`.
+
+use crate::deform::FapEngine;
+use crate::error::{AnimateError, Result};
+use crate::mesh::{cross, sub};
+use crate::models::FaceModel;
+use fba::{FapSequence, FAP_COUNT};
+use serde_json::{json, Value};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// What the exporter wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GltfSummary {
+    pub vertices: usize,
+    pub triangles: usize,
+    /// FAP number of each morph target, in target order.
+    pub morph_faps: Vec<u8>,
+    pub frames: usize,
+    pub bytes: usize,
+}
+
+struct Bin {
+    data: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Bin {
+    fn align(&mut self) {
+        while !self.data.len().is_multiple_of(4) {
+            self.data.push(0);
+        }
+    }
+    fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
+        self.align();
+        let off = self.data.len();
+        self.data.extend_from_slice(bytes);
+        let mut v = json!({"buffer": 0, "byteOffset": off, "byteLength": bytes.len()});
+        if let Some(t) = target {
+            v["target"] = json!(t);
+        }
+        self.views.push(v);
+        self.views.len() - 1
+    }
+    fn vec3(&mut self, data: &[[f32; 3]], target: Option<u32>, minmax: bool) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes())).collect();
+        let view = self.view(&bytes, target);
+        let mut a = json!({"bufferView": view, "componentType": 5126, "count": data.len(), "type": "VEC3"});
+        if minmax {
+            let (lo, hi) = crate::mesh::bounds(data);
+            a["min"] = json!(lo);
+            a["max"] = json!(hi);
+        }
+        self.accessors.push(a);
+        self.accessors.len() - 1
+    }
+    fn floats(&mut self, data: &[f32], kind: &str, count: usize, minmax: bool) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|c| c.to_le_bytes()).collect();
+        let view = self.view(&bytes, None);
+        let mut a = json!({"bufferView": view, "componentType": 5126, "count": count, "type": kind});
+        if minmax {
+            let lo = data.iter().copied().fold(f32::INFINITY, f32::min);
+            let hi = data.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            a["min"] = json!([lo]);
+            a["max"] = json!([hi]);
+        }
+        self.accessors.push(a);
+        self.accessors.len() - 1
+    }
+}
+
+/// Write `seq` played on `model` as a GLB file at `path` (atomically).
+pub fn export_glb(
+    model: &FaceModel,
+    engine: &FapEngine,
+    seq: &FapSequence,
+    path: &Path,
+) -> Result<GltfSummary> {
+    let (json_text, bin, summary) = build(model, engine, seq)?;
+    let glb = glb_bytes(&json_text, &bin);
+    let n = glb.len();
+    crate::video::write_atomic(path, |tmp| std::fs::write(tmp, &glb).map_err(|e| AnimateError::io(tmp, e)))?;
+    Ok(GltfSummary { bytes: n, ..summary })
+}
+
+/// Pack JSON + BIN chunks into a GLB container.
+pub fn glb_bytes(json_text: &str, bin: &[u8]) -> Vec<u8> {
+    let mut j = json_text.as_bytes().to_vec();
+    while !j.len().is_multiple_of(4) {
+        j.push(b' ');
+    }
+    let mut b = bin.to_vec();
+    while !b.len().is_multiple_of(4) {
+        b.push(0);
+    }
+    let total = 12 + 8 + j.len() + 8 + b.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(&0x4654_6C67u32.to_le_bytes());
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
+    out.extend_from_slice(&0x4E4F_534Au32.to_le_bytes());
+    out.extend_from_slice(&j);
+    out.extend_from_slice(&(b.len() as u32).to_le_bytes());
+    out.extend_from_slice(&0x004E_4942u32.to_le_bytes());
+    out.extend_from_slice(&b);
+    out
+}
+
+/// Build the glTF JSON document and binary buffer.
+pub fn build(
+    model: &FaceModel,
+    engine: &FapEngine,
+    seq: &FapSequence,
+) -> Result<(String, Vec<u8>, GltfSummary)> {
+    let mesh = &model.mesh;
+    if seq.frames.is_empty() {
+        return Err(AnimateError::invalid(format!("sequence {}", seq.name), "no frames to export"));
+    }
+    if !(seq.fps.is_finite() && seq.fps > 0.0) {
+        return Err(AnimateError::invalid(
+            format!("sequence {}", seq.name),
+            format!("invalid frame rate {}", seq.fps),
+        ));
+    }
+    // --- split vertices at texture seams
+    let textured = mesh.texture.is_some() && mesh.uv_triangles.is_some();
+    let mut remap: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut src: Vec<u32> = vec![];
+    let mut uv: Vec<[f32; 2]> = vec![];
+    let mut indices: Vec<u32> = Vec::with_capacity(mesh.triangles.len() * 3);
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let v = tri[k];
+            let key =
+                if textured { (v, mesh.uv_triangles.as_ref().map(|u| u[t][k]).unwrap_or(0)) } else { (v, 0) };
+            let idx = *remap.entry(key).or_insert_with(|| {
+                src.push(v);
+                if textured {
+                    let q = mesh.uvs[key.1 as usize];
+                    uv.push([q[0], 1.0 - q[1]]); // glTF: v down
+                }
+                src.len() as u32 - 1
+            });
+            indices.push(idx);
+        }
+    }
+    let positions: Vec<[f32; 3]> = src.iter().map(|&v| mesh.positions[v as usize]).collect();
+    let normals_src = mesh.vertex_normals(&mesh.positions);
+    let normals: Vec<[f32; 3]> = src.iter().map(|&v| normals_src[v as usize]).collect();
+
+    // --- per-frame effective FAP values, and which FAPs are animated
+    let mut values: Vec<[f32; FAP_COUNT + 1]> = Vec::with_capacity(seq.frames.len());
+    let mut held = fba::FapFrame::default();
+    for f in &seq.frames {
+        // a FAP not sent in a frame keeps its last value (the decoder's hold rule)
+        for n in 3..=FAP_COUNT as u8 {
+            if let Some(v) = f.get(n) {
+                held.set(n, v);
+            }
+        }
+        held.viseme = f.viseme.or(held.viseme);
+        held.expression = f.expression.or(held.expression);
+        let mut w = vec![];
+        values.push(engine.effective_values(&held, &mut w));
+    }
+    let mut morph_faps = vec![];
+    let mut fields: Vec<Vec<[f32; 3]>> = vec![]; // dense displacement per unit weight, in split-vertex order
+    let mut scales = vec![];
+    let au = engine.fapu.au;
+    for n in 3..=FAP_COUNT as u8 {
+        let maxabs = values.iter().map(|v| v[n as usize].abs()).fold(0.0f32, f32::max);
+        if maxabs == 0.0 {
+            continue;
+        }
+        let mut dense = vec![[0.0f32; 3]; mesh.positions.len()];
+        if let Some(field) = &engine.basis[n as usize] {
+            for (i, d) in field.indices.iter().zip(&field.displacements) {
+                dense[*i as usize] = [d[0] * maxabs, d[1] * maxabs, d[2] * maxabs];
+            }
+        } else if matches!(n, 23..=26) {
+            let left = matches!(n, 23 | 25);
+            let axis = if matches!(n, 23 | 24) { [0.0, 1.0, 0.0] } else { [1.0, 0.0, 0.0] };
+            let Some(eye) = engine.eyes.iter().find(|e| e.left == left) else { continue };
+            for &i in &eye.vertices {
+                let d = cross(axis, sub(mesh.positions[i as usize], eye.centre));
+                dense[i as usize] = [d[0] * au * maxabs, d[1] * au * maxabs, d[2] * au * maxabs];
+            }
+        } else {
+            continue;
+        }
+        morph_faps.push(n);
+        scales.push(maxabs);
+        fields.push(src.iter().map(|&v| dense[v as usize]).collect());
+    }
+
+    // --- binary
+    let mut bin = Bin { data: vec![], views: vec![], accessors: vec![] };
+    let a_pos = bin.vec3(&positions, Some(34962), true);
+    let a_nrm = bin.vec3(&normals, Some(34962), false);
+    let mut attributes = json!({"POSITION": a_pos, "NORMAL": a_nrm});
+    if textured {
+        let bytes: Vec<u8> = uv.iter().flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes())).collect();
+        let view = bin.view(&bytes, Some(34962));
+        bin.accessors
+            .push(json!({"bufferView": view, "componentType": 5126, "count": uv.len(), "type": "VEC2"}));
+        attributes["TEXCOORD_0"] = json!(bin.accessors.len() - 1);
+    }
+    if let Some(cols) = &mesh.colors {
+        let c: Vec<[f32; 3]> = src.iter().map(|&v| cols[v as usize]).collect();
+        attributes["COLOR_0"] = json!(bin.vec3(&c, Some(34962), false));
+    }
+    let ibytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+    let iview = bin.view(&ibytes, Some(34963));
+    bin.accessors
+        .push(json!({"bufferView": iview, "componentType": 5125, "count": indices.len(), "type": "SCALAR"}));
+    let a_idx = bin.accessors.len() - 1;
+    let targets: Vec<Value> =
+        fields.iter().map(|f| json!({"POSITION": bin.vec3(f, Some(34962), true)})).collect();
+
+    let times: Vec<f32> = (0..seq.frames.len()).map(|k| k as f32 / seq.fps).collect();
+    let a_time = bin.floats(&times, "SCALAR", times.len(), true);
+    let mut animation_samplers = vec![];
+    let mut channels = vec![];
+    if !morph_faps.is_empty() {
+        let mut w = Vec::with_capacity(times.len() * morph_faps.len());
+        for v in &values {
+            for (k, &n) in morph_faps.iter().enumerate() {
+                w.push(v[n as usize] / scales[k]);
+            }
+        }
+        let a_w = bin.floats(&w, "SCALAR", w.len(), false);
+        animation_samplers.push(json!({"input": a_time, "output": a_w, "interpolation": "LINEAR"}));
+        channels.push(json!({"sampler": 0, "target": {"node": 1, "path": "weights"}}));
+    }
+    let head_animated = values.iter().any(|v| v[48] != 0.0 || v[49] != 0.0 || v[50] != 0.0);
+    if head_animated {
+        let q: Vec<f32> = values.iter().flat_map(|v| engine.head_quaternion(v)).collect();
+        let a_q = bin.floats(&q, "VEC4", values.len(), false);
+        animation_samplers.push(json!({"input": a_time, "output": a_q, "interpolation": "LINEAR"}));
+        channels.push(
+            json!({"sampler": animation_samplers.len() - 1, "target": {"node": 0, "path": "rotation"}}),
+        );
+    }
+    let mut images = vec![];
+    let mut textures = vec![];
+    let mut material = json!({"name": "skin", "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.8}, "doubleSided": true});
+    if let (true, Some(tex)) = (textured, &mesh.texture) {
+        let img = image::RgbImage::from_raw(tex.width, tex.height, tex.rgb.clone())
+            .ok_or_else(|| AnimateError::invalid("texture", "pixel buffer size mismatch"))?;
+        let mut png = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut png, image::ImageFormat::Png)
+            .map_err(|e| AnimateError::Image { path: "texture.png".into(), message: e.to_string() })?;
+        let view = bin.view(png.get_ref(), None);
+        images.push(json!({"bufferView": view, "mimeType": "image/png"}));
+        textures.push(json!({"source": 0, "sampler": 0}));
+        material["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": 0});
+    }
+    bin.align();
+    let pivot = engine.head_pivot;
+    let target_names: Vec<String> =
+        morph_faps.iter().map(|&n| fba::fap_def(n).map(|d| d.name.to_string()).unwrap_or_default()).collect();
+    let mut doc = json!({
+        "asset": {"version": "2.0", "generator": "mpeg4face animate"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [
+            {"name": "head_pivot_7.1", "translation": pivot, "children": [1]},
+            {"name": mesh.name, "mesh": 0, "translation": [-pivot[0], -pivot[1], -pivot[2]]}
+        ],
+        "meshes": [{
+            "name": mesh.name,
+            "primitives": [{"attributes": attributes, "indices": a_idx, "material": 0, "mode": 4}],
+            "extras": {"targetNames": target_names, "fap_numbers": morph_faps, "fap_value_per_weight": scales}
+        }],
+        "materials": [material],
+        "buffers": [{"byteLength": bin.data.len()}],
+        "bufferViews": bin.views,
+        "accessors": bin.accessors,
+    });
+    if !targets.is_empty() {
+        doc["meshes"][0]["primitives"][0]["targets"] = json!(targets);
+        doc["meshes"][0]["weights"] = json!(vec![0.0f32; targets.len()]);
+    }
+    if !channels.is_empty() {
+        doc["animations"] = json!([{"name": seq.name, "samplers": animation_samplers, "channels": channels}]);
+    }
+    if !images.is_empty() {
+        doc["images"] = json!(images);
+        doc["textures"] = json!(textures);
+        doc["samplers"] = json!([{"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497}]);
+    }
+    let text = serde_json::to_string(&doc).map_err(|e| AnimateError::invalid("glTF", e.to_string()))?;
+    let summary = GltfSummary {
+        vertices: positions.len(),
+        triangles: indices.len() / 3,
+        morph_faps,
+        frames: seq.frames.len(),
+        bytes: 0,
+    };
+    Ok((text, bin.data, summary))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gltf_json::validation::Validate;
+    use std::path::PathBuf;
+
+    fn data() -> PathBuf {
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
+    }
+
+    fn check_document(text: &str) -> gltf_json::Root {
+        let root: gltf_json::Root = serde_json::from_str(text).expect("document parses as glTF 2.0");
+        let mut errors = vec![];
+        root.validate(&root, gltf_json::Path::new, &mut |path, err| {
+            errors.push(format!("{}: {err:?}", path()))
+        });
+        assert!(errors.is_empty(), "{errors:?}");
+        root
+    }
+
+    #[test]
+    fn joy_on_the_canonical_face_exports_valid_morph_animation() {
+        let m = FaceModel::canonical(&data()).unwrap();
+        let e = FapEngine::new(&m);
+        let (seq, _) =
+            fba::fapfile::read(&data().join("fap/xface/joy.fap"), fba::ReadOptions { lenient: true })
+                .unwrap();
+        let (text, bin, s) = build(&m, &e, &seq).unwrap();
+        let root = check_document(&text);
+        assert!(s.morph_faps.contains(&3) && s.morph_faps.contains(&12), "{:?}", s.morph_faps);
+        assert_eq!(root.meshes[0].primitives[0].targets.as_ref().unwrap().len(), s.morph_faps.len());
+        assert_eq!(root.animations.len(), 1);
+        // the weights reproduce the engine's deformation at the peak frame
+        let k = 35usize;
+        let mut want = vec![];
+        let mut held = fba::FapFrame::default();
+        for f in &seq.frames[..=k] {
+            for n in 3..=68u8 {
+                if let Some(v) = f.get(n) {
+                    held.set(n, v);
+                }
+            }
+        }
+        let mut vals = e.effective_values(&held, &mut vec![]);
+        for n in [48, 49, 50] {
+            vals[n] = 0.0;
+        }
+        e.deform_values(&vals, &mut want);
+        // rebuild frame k from the file: neutral + Σ weight · target
+        let doc: Value = serde_json::from_str(&text).unwrap();
+        let read = |acc: usize| -> Vec<f32> {
+            let a = &doc["accessors"][acc];
+            let v = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+            let off = v["byteOffset"].as_u64().unwrap() as usize;
+            let len = v["byteLength"].as_u64().unwrap() as usize;
+            bin[off..off + len].chunks(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect()
+        };
+        let prim = &doc["meshes"][0]["primitives"][0];
+        let mut pos = read(prim["attributes"]["POSITION"].as_u64().unwrap() as usize);
+        let weights = read(doc["animations"][0]["samplers"][0]["output"].as_u64().unwrap() as usize);
+        let nt = s.morph_faps.len();
+        for (t, target) in prim["targets"].as_array().unwrap().iter().enumerate() {
+            let d = read(target["POSITION"].as_u64().unwrap() as usize);
+            let w = weights[k * nt + t];
+            pos.iter_mut().zip(&d).for_each(|(p, d)| *p += w * d);
+        }
+        // split vertices are in first-use order of the triangles: compare through the index buffer
+        let idx: Vec<u32> = {
+            let a = &doc["accessors"][prim["indices"].as_u64().unwrap() as usize];
+            let v = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+            let off = v["byteOffset"].as_u64().unwrap() as usize;
+            let len = v["byteLength"].as_u64().unwrap() as usize;
+            bin[off..off + len].chunks(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect()
+        };
+        // exact for the linear basis; eyeball rotations are linearised (second-order error r·θ²/2)
+        let eye: std::collections::HashSet<u32> =
+            m.eyes.iter().flat_map(|e| e.vertices.iter().copied()).collect();
+        let (mut worst, mut worst_eye) = (0.0f32, 0.0f32);
+        for (corner, &i) in idx.iter().enumerate() {
+            let v = m.mesh.triangles[corner / 3][corner % 3] as usize;
+            for c in 0..3 {
+                let d = (pos[i as usize * 3 + c] - want[v][c]).abs();
+                if eye.contains(&(v as u32)) {
+                    worst_eye = worst_eye.max(d);
+                } else {
+                    worst = worst.max(d);
+                }
+            }
+        }
+        assert!(worst < 1e-4, "morph reconstruction differs by {worst}");
+        assert!(worst_eye < 1e-3 * m.fapu.es * 1024.0, "eyeball linearisation error {worst_eye}");
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("joy.glb");
+        let s2 = export_glb(&m, &e, &seq, &p).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        assert_eq!(bytes.len(), s2.bytes);
+        assert_eq!(&bytes[0..4], b"glTF");
+        assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize, bytes.len());
+        // every buffer view starts 4-byte aligned (accessor alignment rule)
+        for v in doc["bufferViews"].as_array().unwrap() {
+            assert_eq!(v["byteOffset"].as_u64().unwrap() % 4, 0);
+        }
+        // the validator, when installed (npm gltf-validator; `.ci/run` installs it)
+        let probe = std::process::Command::new("node")
+            .args(["-e", "require('gltf-validator')"])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output();
+        if probe.is_ok_and(|o| o.status.success()) {
+            let js = format!(
+                "const v=require('gltf-validator');const fs=require('fs');v.validateBytes(new Uint8Array(fs.readFileSync('{}'))).then(r=>{{console.log(JSON.stringify(r.issues));process.exit(r.issues.numErrors>0?1:0)}})",
+                p.display()
+            );
+            let out = std::process::Command::new("node")
+                .args(["-e", &js])
+                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .output()
+                .unwrap();
+            assert!(out.status.success(), "gltf-validator: {}", String::from_utf8_lossy(&out.stdout));
+        }
+    }
+
+    #[test]
+    fn textured_scan_exports_with_embedded_texture() {
+        let m = FaceModel::james(&data()).unwrap();
+        let e = FapEngine::new(&m);
+        let mut seq = FapSequence::new("t", 25.0);
+        for k in 0..3 {
+            let mut f = fba::FapFrame::default();
+            f.set(3, 100.0 * k as f32);
+            f.set(49, 1000.0 * k as f32);
+            seq.frames.push(f);
+        }
+        let (text, _, s) = build(&m, &e, &seq).unwrap();
+        let root = check_document(&text);
+        assert_eq!(root.images.len(), 1);
+        assert!(s.vertices >= 6393, "seams split: {}", s.vertices);
+        assert_eq!(root.animations[0].channels.len(), 2);
+        assert_eq!(s.morph_faps, vec![3]);
+    }
+}

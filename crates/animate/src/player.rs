@@ -1,0 +1,126 @@
+//! Playing a FAP sequence on a face model (paper §VII): decode each frame (a FAP that a frame does not
+//! send keeps its previous value, as an MPEG-4 decoder holds it), deform, render, and hand the
+//! frames to a video sink (MP4, GIF) or a folder of PNG stills.
+
+use crate::deform::{DeformWarning, FapEngine};
+use crate::error::Result;
+use crate::models::FaceModel;
+use crate::render::{Camera, Frame, RenderOptions, Renderer};
+use fba::{FapFrame, FapSequence, FAP_COUNT};
+use std::path::Path;
+
+/// What a playback did.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlayReport {
+    pub frames: usize,
+    /// Warnings of all frames: (frame index, warning).
+    pub warnings: Vec<(usize, DeformWarning)>,
+    /// Mean deformation time per frame in microseconds.
+    pub deform_us: f64,
+    /// Mean render time per frame in milliseconds.
+    pub render_ms: f64,
+}
+
+/// The frames of `seq` with the hold rule applied (every frame carries all values sent so far).
+pub fn held_frames(seq: &FapSequence) -> Vec<FapFrame> {
+    let mut held = FapFrame::default();
+    seq.frames
+        .iter()
+        .map(|f| {
+            for n in 3..=FAP_COUNT as u8 {
+                if let Some(v) = f.get(n) {
+                    held.set(n, v);
+                }
+            }
+            held.viseme = f.viseme.or(held.viseme);
+            held.expression = f.expression.or(held.expression);
+            held.clone()
+        })
+        .collect()
+}
+
+/// A frontal camera framing the model's face.
+pub fn face_camera(model: &FaceModel, aspect: f32) -> Camera {
+    let (lo, hi) = model.face_bounds();
+    Camera::frontal(lo, hi, aspect)
+}
+
+/// Render every frame of `seq` and pass it to `sink`.
+pub fn play(
+    model: &FaceModel,
+    engine: &FapEngine,
+    seq: &FapSequence,
+    options: RenderOptions,
+    mut sink: impl FnMut(usize, &Frame) -> Result<()>,
+) -> Result<PlayReport> {
+    let mut renderer = Renderer::new(options);
+    let camera = face_camera(model, options.width as f32 / options.height.max(1) as f32);
+    let mut pos = Vec::new();
+    let mut report = PlayReport::default();
+    let (mut t_def, mut t_ren) = (0.0f64, 0.0f64);
+    for (k, f) in held_frames(seq).iter().enumerate() {
+        let t = std::time::Instant::now();
+        for w in engine.deform(f, &mut pos) {
+            report.warnings.push((k, w));
+        }
+        t_def += t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        let frame = renderer.render(&model.mesh, &pos, &camera);
+        t_ren += t.elapsed().as_secs_f64();
+        sink(k, &frame)?;
+        report.frames += 1;
+    }
+    if report.frames > 0 {
+        report.deform_us = t_def * 1e6 / report.frames as f64;
+        report.render_ms = t_ren * 1e3 / report.frames as f64;
+    }
+    Ok(report)
+}
+
+/// Play into a video file (`.mp4` through ffmpeg, or `.gif`).
+pub fn play_to_video(
+    model: &FaceModel,
+    engine: &FapEngine,
+    seq: &FapSequence,
+    options: RenderOptions,
+    out: &Path,
+) -> Result<PlayReport> {
+    let mut video = crate::video::open_sink(out, options.width, options.height, seq.fps)?;
+    let report = play(model, engine, seq, options, |_, f| video.push(f))?;
+    video.finish()?;
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hold_rule_keeps_unsent_values_and_a_gif_has_every_frame() {
+        let mut seq = FapSequence::new("t", 10.0);
+        let mut a = FapFrame::default();
+        a.set(3, 200.0);
+        let mut b = FapFrame::default();
+        b.set(19, 100.0);
+        seq.frames = vec![a, b];
+        let h = held_frames(&seq);
+        assert_eq!(h[1].get(3), Some(200.0));
+        assert_eq!(h[1].get(19), Some(100.0));
+        let data = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"));
+        let m = FaceModel::candide(&data).unwrap();
+        let e = FapEngine::new(&m);
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("t.gif");
+        let opts = RenderOptions { width: 64, height: 64, supersample: 1, ..Default::default() };
+        let mut frames = vec![];
+        let r = play(&m, &e, &seq, opts, |_, f| {
+            frames.push(f.clone());
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(r.frames, 2);
+        assert_ne!(frames[0], frames[1], "the eyelid FAP must change the picture");
+        play_to_video(&m, &e, &seq, opts, &out).unwrap();
+        assert!(std::fs::metadata(&out).unwrap().len() > 0);
+    }
+}
