@@ -67,11 +67,12 @@ fn dlib_model_structure() {
 #[test]
 fn matches_dlib_within_0_05_px() {
     let Some(sp) = model() else { return };
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/ert_dlib_reference.json"
-    ))
-    .expect("fixture");
+    // `ERT_DLIB_FIXTURE` points the test at a bigger, uncommitted fixture made by the same script
+    // (`--count N --out FILE`), for one-off full measurements.
+    let fixture_path = std::env::var("ERT_DLIB_FIXTURE").unwrap_or_else(|_| {
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/ert_dlib_reference.json").to_string()
+    });
+    let text = std::fs::read_to_string(&fixture_path).unwrap_or_else(|e| panic!("{fixture_path}: {e}"));
     let fixture: Fixture = serde_json::from_str(&text).expect("fixture JSON");
     assert!(fixture.faces.len() >= 20, "fixture has {} faces", fixture.faces.len());
 
