@@ -42,6 +42,12 @@ pub const LANDMARKS_TO_DLIB: BoxAdapter = BoxAdapter { dx: -0.0418, dy: -0.1049,
 /// `cargo test -p track --release --test detect -- --ignored measure_seeta --nocapture`.
 pub const SEETA_TO_DLIB: BoxAdapter = BoxAdapter { dx: -0.0389, dy: 0.0619, kw: 0.9847, kh: 0.9841 };
 
+/// Haar cascade ([`super::HaarDetector::frontal_default`]) box → dlib HOG box, fitted on the 760
+/// LFPW train faces it finds: mean IoU 0.716 → 0.786, centre error 12.2% → 8.8% of the box scale
+/// (held out 0.715 → 0.781). Reproduce with
+/// `cargo test -p track --release --test detect -- --ignored measure_haar --nocapture`.
+pub const HAAR_TO_DLIB: BoxAdapter = BoxAdapter { dx: -0.0321, dy: 0.0719, kw: 0.9451, kh: 0.9445 };
+
 impl BoxAdapter {
     /// The map that changes nothing.
     pub const IDENTITY: BoxAdapter = BoxAdapter { dx: 0.0, dy: 0.0, kw: 1.0, kh: 1.0 };
@@ -52,6 +58,17 @@ impl BoxAdapter {
         let [cx, cy] = b.centre();
         let (cx, cy) = (cx + self.dx * s, cy + self.dy * s);
         let (w, h) = (self.kw * s, self.kh * s);
+        FaceBox { left: cx - w / 2.0, top: cy - h / 2.0, width: w, height: h }
+    }
+
+    /// The inverse map: the source-convention box that [`BoxAdapter::apply`] sends to `b` (exact for
+    /// square source boxes; `apply` keeps only the source's scale, not its aspect).
+    pub fn unapply(&self, b: &FaceBox) -> FaceBox {
+        let k = (self.kw * self.kh).max(1e-12).sqrt();
+        let s = (b.width * b.height).max(0.0).sqrt() / k;
+        let [cx, cy] = b.centre();
+        let (cx, cy) = (cx - self.dx * s, cy - self.dy * s);
+        let (w, h) = (b.width / self.kw.max(1e-12), b.height / self.kh.max(1e-12));
         FaceBox { left: cx - w / 2.0, top: cy - h / 2.0, width: w, height: h }
     }
 
@@ -150,6 +167,9 @@ mod tests {
         }
         assert!(BoxAdapter::fit(&[]).is_none());
         let e = box_error(&fit.apply(&srcs[0]), &truth.apply(&srcs[0]));
+        // Exact for square boxes (the map keeps only the scale of the source box, not its aspect).
+        let back = truth.unapply(&truth.apply(&srcs[0]));
+        assert!(box_error(&back, &srcs[0]).centre < 1e-5 && (back.width - 100.0).abs() < 1e-3, "{back:?}");
         assert!(e.centre < 1e-5 && e.iou > 0.9999, "{e:?}");
     }
 

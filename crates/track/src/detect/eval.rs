@@ -367,3 +367,70 @@ pub fn evaluate(
     let adapter = fit_adapter(&lfpw_train);
     Ok(DetectorEvaluation { lfpw_train, menpo, false_positives: fps, adapter })
 }
+
+/// Detection rate and false positives as a function of the detector's score threshold.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ScoreSweep {
+    pub detector: String,
+    pub images: usize,
+    pub no_face_frames: usize,
+    /// (threshold, faces found, no-face frames with a box, boxes on no-face frames).
+    pub rows: Vec<(f32, usize, usize, usize)>,
+}
+
+/// Runs `detector` (set to a low score threshold) once over LFPW train (at most `limit` images) and the
+/// [`NO_FACE_CLIPS`], then counts, for each threshold, the annotated faces matched by a box scoring at
+/// least that much and the boxes at least that strong on no-face frames.
+pub fn score_sweep(
+    data: &Path,
+    detector: &mut dyn FaceDetector,
+    limit: Option<usize>,
+    thresholds: &[f32],
+) -> Result<ScoreSweep, EvalError> {
+    let rule = MatchRule::default();
+    let items = annotated_images(&data.join("landmarks/lfpw-train"), limit)?;
+    let mut best = Vec::new();
+    for item in &items {
+        let img = image::open(&item.image)
+            .map_err(|e| EvalError::Image { path: item.image.clone(), message: e.to_string() })?;
+        let faces = detector.detect(&to_grey(&img.to_rgb8()));
+        let truth = points_bbox(&item.points);
+        best.push(
+            faces
+                .iter()
+                .filter(|d| truth.is_some_and(|t| rule.matches(&d.face, &t)))
+                .map(|d| d.score)
+                .fold(f32::NEG_INFINITY, f32::max),
+        );
+    }
+    let mut frame_scores: Vec<Vec<f32>> = Vec::new();
+    for (clip, a, b) in NO_FACE_CLIPS {
+        let reader = VideoReader::open(data.join("video/py-feat").join(clip))?;
+        for frame in reader {
+            let frame = frame?;
+            if frame.index < *a {
+                continue;
+            }
+            if frame.index >= *b {
+                break;
+            }
+            let faces = detector.detect(&to_grey(&frame.image));
+            frame_scores.push(faces.iter().map(|d| d.score).collect());
+        }
+    }
+    let rows = thresholds
+        .iter()
+        .map(|&t| {
+            let found = best.iter().filter(|&&s| s >= t).count();
+            let frames = frame_scores.iter().filter(|f| f.iter().any(|&s| s >= t)).count();
+            let boxes = frame_scores.iter().flatten().filter(|&&s| s >= t).count();
+            (t, found, frames, boxes)
+        })
+        .collect();
+    Ok(ScoreSweep {
+        detector: detector.name().to_string(),
+        images: items.len(),
+        no_face_frames: frame_scores.len(),
+        rows,
+    })
+}

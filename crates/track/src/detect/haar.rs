@@ -493,6 +493,10 @@ impl FaceDetector for HaarDetector {
         "haar"
     }
 
+    fn dlib_adapter(&self) -> super::BoxAdapter {
+        super::adapter::HAAR_TO_DLIB
+    }
+
     fn detect(&mut self, image: &GrayImage) -> Vec<Detection> {
         let (cw, ch) = self.cascade.window();
         if image.width() <= cw || image.height() <= ch {

@@ -48,6 +48,53 @@ pub trait FaceDetector {
     fn name(&self) -> &'static str;
     /// All faces found in `image`, sorted largest first. Never panics, whatever the image size.
     fn detect(&mut self, image: &GrayImage) -> Vec<Detection>;
+    /// The map from this detector's boxes to the dlib HOG convention the 68-point ERT model expects.
+    fn dlib_adapter(&self) -> BoxAdapter {
+        BoxAdapter::IDENTITY
+    }
+}
+
+/// Runs `primary`; only when it finds nothing, runs `fallback` and returns its faces in the primary's
+/// box convention (through both detectors' dlib adapters). Scores are the detectors' own.
+pub struct FallbackDetector {
+    pub primary: Box<dyn FaceDetector>,
+    pub fallback: Box<dyn FaceDetector>,
+}
+
+impl FallbackDetector {
+    /// SeetaFace first, then the Haar frontal cascade from Debian's `opencv-data`.
+    pub fn seeta_then_haar() -> Result<Self, String> {
+        Ok(FallbackDetector {
+            primary: Box::new(SeetaDetector::new().map_err(|e| e.to_string())?),
+            fallback: Box::new(HaarDetector::frontal_default().map_err(|e| e.to_string())?),
+        })
+    }
+}
+
+impl FaceDetector for FallbackDetector {
+    fn name(&self) -> &'static str {
+        "fallback"
+    }
+
+    fn detect(&mut self, image: &GrayImage) -> Vec<Detection> {
+        let found = self.primary.detect(image);
+        if !found.is_empty() {
+            return found;
+        }
+        let (to_dlib, from_dlib) = (self.fallback.dlib_adapter(), self.primary.dlib_adapter());
+        let mut faces: Vec<Detection> = self
+            .fallback
+            .detect(image)
+            .into_iter()
+            .map(|d| Detection { face: from_dlib.unapply(&to_dlib.apply(&d.face)), score: d.score })
+            .collect();
+        sort_largest_first(&mut faces);
+        faces
+    }
+
+    fn dlib_adapter(&self) -> BoxAdapter {
+        self.primary.dlib_adapter()
+    }
 }
 
 /// Sorts detections largest area first, then by score.

@@ -1,0 +1,30 @@
+//! Time per detection: SeetaFace (rustface) and the Haar cascade evaluator on a carphone frame
+//! (176×144) and an LFPW image (image_0001.jpg, 412×600).
+
+use std::path::PathBuf;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use track::detect::{to_grey, FaceDetector, HaarDetector, SeetaDetector};
+use track::video::VideoReader;
+
+fn data() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
+}
+
+fn bench(c: &mut Criterion) {
+    let frame = VideoReader::open(data().join("video/carphone.mp4")).unwrap().next().unwrap().unwrap();
+    let carphone = to_grey(&frame.image);
+    let lfpw = image::open(data().join("landmarks/lfpw-train/image_0001.jpg")).unwrap().to_luma8();
+    let mut g = c.benchmark_group("detect");
+    g.sample_size(10);
+    let mut seeta = SeetaDetector::new().unwrap();
+    let mut haar = HaarDetector::frontal_default().unwrap();
+    for (name, img) in [("carphone_176x144", &carphone), ("lfpw_412x600", &lfpw)] {
+        g.bench_function(format!("seeta/{name}"), |b| b.iter(|| seeta.detect(img)));
+        g.bench_function(format!("haar/{name}"), |b| b.iter(|| haar.detect(img)));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
