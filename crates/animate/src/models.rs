@@ -105,7 +105,7 @@ impl FaceModel {
     pub fn candide(data: &Path) -> Result<FaceModel> {
         let c = crate::wfm::read_wfm(&data.join("models3d/candide3/candide3.wfm"))?;
         let binding = FdpBinding::from_json(CANDIDE_BINDING, Path::new("bindings/candide3.fdp.json"))?;
-        let mut m = Self::assemble(c.mesh, binding, false, false)?;
+        let mut m = Self::assemble(c.mesh, binding, false, true)?;
         let pos = m.binding.positions(&m.mesh);
         for (left, verts, pupil, a, b) in [
             (true, vec![67u32, 68, 71, 72], fp(3, 5), fp(3, 7), fp(3, 11)),

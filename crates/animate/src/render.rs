@@ -1,11 +1,12 @@
 //! Headless CPU software rasteriser for face meshes (the display stage of paper §VII).
 //!
-//! Perspective pinhole camera, z-buffer, smooth (per-pixel interpolated vertex normal) Lambert + Blinn
-//! shading with two-sided lighting, perspective-correct interpolation of texture coordinates and
-//! vertex colours (used on triangles whose texture coordinates are degenerate, e.g. added eyeballs
-//! or mouth cavity on a textured mesh), bilinear texture filtering and anti-aliasing by ordered supersampling (s × s samples
-//! per pixel, box-filtered). Single-threaded and free of data races or hashing, so the output is
-//! bit-for-bit deterministic for the same input.
+//! Perspective pinhole camera, z-buffer, smooth (Gouraud) shading — Lambert + Blinn lighting per
+//! vertex from area-weighted vertex normals, two-sided — with perspective-correct interpolation of
+//! texture coordinates, lighting and vertex colours (vertex colours are used on triangles whose
+//! texture coordinates are degenerate, e.g. added eyeballs or mouth cavity on a textured mesh),
+//! bilinear texture filtering and anti-aliasing by ordered supersampling (s × s samples per pixel,
+//! box-filtered). Single-threaded and free of data races or hashing, so the output is bit-for-bit
+//! deterministic for the same input.
 
 use crate::mesh::{cross, dot, normalize, sub, FaceMesh};
 
@@ -83,10 +84,10 @@ impl Frame {
 pub struct Renderer {
     pub options: RenderOptions,
     depth: Vec<f32>,
-    color: Vec<[f32; 3]>,
+    color: Vec<[u8; 3]>,
     // per-vertex scratch
     screen: Vec<[f32; 4]>, // x, y (samples), 1/w, view-space depth
-    normals: Vec<[f32; 3]>,
+    lit: Vec<[f32; 2]>,    // Gouraud shade factor and specular term
 }
 
 impl Renderer {
@@ -95,7 +96,7 @@ impl Renderer {
         options.supersample = options.supersample.clamp(1, 4);
         options.width = options.width.max(1);
         options.height = options.height.max(1);
-        Renderer { options, depth: vec![], color: vec![], screen: vec![], normals: vec![] }
+        Renderer { options, depth: vec![], color: vec![], screen: vec![], lit: vec![] }
     }
 
     /// Render `mesh` with vertex `positions` (same topology as `mesh`, e.g. a deformed frame).
@@ -103,7 +104,7 @@ impl Renderer {
         let o = self.options;
         let s = o.supersample as usize;
         let (w, h) = (o.width as usize * s, o.height as usize * s);
-        let bg = o.background.map(|c| c as f32 / 255.0);
+        let bg = o.background;
         self.depth.clear();
         self.depth.resize(w * h, 0.0); // stores 1/w: 0 = infinitely far
         self.color.clear();
@@ -116,18 +117,25 @@ impl Renderer {
         let focal = (h as f32 / 2.0) / (camera.fov_y_deg.to_radians() / 2.0).tan();
         let (cx, cy) = (w as f32 / 2.0, h as f32 / 2.0);
         let world_normals = mesh.vertex_normals(positions);
+        let light = normalize(o.light);
+        let half = normalize([light[0], light[1], light[2] + 1.0]);
         self.screen.clear();
-        self.normals.clear();
+        self.lit.clear();
         for (p, n) in positions.iter().zip(&world_normals) {
             let d = sub(*p, camera.eye);
             let (xv, yv, zv) = (dot(d, r), dot(d, u), dot(d, f)); // zv > 0 in front
             let inv = if zv > 1e-6 { 1.0 / zv } else { -1.0 };
             self.screen.push([cx + focal * xv * inv, cy - focal * yv * inv, inv, zv]);
-            // normal in camera space (x right, y up, z towards viewer)
-            self.normals.push([dot(*n, r), dot(*n, u), -dot(*n, f)]);
+            // Gouraud: light each vertex once (camera space: x right, y up, z towards the viewer),
+            // two-sided so that the inside of the lips is lit too
+            let mut nc = [dot(*n, r), dot(*n, u), -dot(*n, f)];
+            if nc[2] < 0.0 {
+                nc = [-nc[0], -nc[1], -nc[2]];
+            }
+            let diff = dot(nc, light).max(0.0);
+            let spec = dot(nc, half).max(0.0).powi(24) * 0.12;
+            self.lit.push([0.28 + 0.78 * diff, spec]);
         }
-        let light = normalize(o.light);
-        let half = normalize([light[0], light[1], light[2] + 1.0]);
         let tex = mesh.texture.as_ref().filter(|_| mesh.uv_triangles.is_some());
         for (t, tri) in mesh.triangles.iter().enumerate() {
             let [i0, i1, i2] = tri.map(|i| i as usize);
@@ -143,17 +151,11 @@ impl Renderer {
             let maxx = (a[0].max(b[0]).max(c[0]).ceil() as isize).min(w as isize - 1);
             let miny = a[1].min(b[1]).min(c[1]).floor().max(0.0) as usize;
             let maxy = (a[1].max(b[1]).max(c[1]).ceil() as isize).min(h as isize - 1);
-            if maxx < 0 || maxy < 0 {
+            if maxx < 0 || maxy < 0 || minx > maxx as usize || miny > maxy as usize {
                 continue;
             }
             let (maxx, maxy) = (maxx as usize, maxy as usize);
             let inv_area = 1.0 / area;
-            // attributes divided by w (multiplied by 1/w)
-            let na = [self.normals[i0], self.normals[i1], self.normals[i2]];
-            let albedo_v: [[f32; 3]; 3] = match &mesh.colors {
-                Some(cs) => [cs[i0], cs[i1], cs[i2]],
-                None => [o.base_color; 3],
-            };
             let uv_v: Option<[[f32; 2]; 3]> = match (tex, &mesh.uv_triangles) {
                 (Some(_), Some(uvt))
                     if !(uvt[t][0] == uvt[t][1] && uvt[t][1] == uvt[t][2] && mesh.colors.is_some()) =>
@@ -162,84 +164,90 @@ impl Renderer {
                 }
                 _ => None,
             };
+            // per-vertex attributes: lit colour (untextured) or (shade, spec) (textured)
+            let lv = [self.lit[i0], self.lit[i1], self.lit[i2]];
+            let col_v: [[f32; 3]; 3] = {
+                let alb = |i: usize| match &mesh.colors {
+                    Some(cs) => cs[i],
+                    None => o.base_color,
+                };
+                let mk = |i: usize, l: [f32; 2]| {
+                    let al = alb(i);
+                    [al[0] * l[0] + l[1], al[1] * l[0] + l[1], al[2] * l[0] + l[1]]
+                };
+                [mk(i0, lv[0]), mk(i1, lv[1]), mk(i2, lv[2])]
+            };
             let ws = [a[2], b[2], c[2]];
-            // edge function coefficients: e_k(x, y) = A_k x + B_k y + C_k
             let edge = |p: [f32; 4], q: [f32; 4]| -> (f32, f32, f32) {
                 (p[1] - q[1], q[0] - p[0], p[0] * q[1] - p[1] * q[0])
             };
-            let (a0, b0, c0) = edge(b, c); // weight of vertex a
+            // normalised edge functions: l_k(x, y) = A_k x + B_k y + C_k, barycentric of vertex k
+            let (a0, b0, c0) = edge(b, c);
             let (a1, b1, c1) = edge(c, a);
             let (a2, b2, c2) = edge(a, b);
+            let (a0, b0, c0) = (a0 * inv_area, b0 * inv_area, c0 * inv_area);
+            let (a1, b1, c1) = (a1 * inv_area, b1 * inv_area, c1 * inv_area);
+            let (a2, b2, c2) = (a2 * inv_area, b2 * inv_area, c2 * inv_area);
             for y in miny..=maxy {
                 let py = y as f32 + 0.5;
                 let row = y * w;
                 let px0 = minx as f32 + 0.5;
-                let mut e0 = a0 * px0 + b0 * py + c0;
-                let mut e1 = a1 * px0 + b1 * py + c1;
-                let mut e2 = a2 * px0 + b2 * py + c2;
+                let mut l0 = a0 * px0 + b0 * py + c0;
+                let mut l1 = a1 * px0 + b1 * py + c1;
+                let mut l2 = a2 * px0 + b2 * py + c2;
                 for x in minx..=maxx {
-                    let (l0, l1, l2) = (e0 * inv_area, e1 * inv_area, e2 * inv_area);
-                    e0 += a0;
-                    e1 += a1;
-                    e2 += a2;
-                    if l0 < 0.0 || l1 < 0.0 || l2 < 0.0 {
+                    let (e0, e1, e2) = (l0, l1, l2);
+                    l0 += a0;
+                    l1 += a1;
+                    l2 += a2;
+                    if e0 < 0.0 || e1 < 0.0 || e2 < 0.0 {
                         continue;
                     }
-                    let invw = l0 * ws[0] + l1 * ws[1] + l2 * ws[2];
+                    let invw = e0 * ws[0] + e1 * ws[1] + e2 * ws[2];
                     let idx = row + x;
                     if invw <= self.depth[idx] {
                         continue;
                     }
                     self.depth[idx] = invw;
                     // perspective-correct barycentrics
-                    let (p0, p1, p2) = (l0 * ws[0] / invw, l1 * ws[1] / invw, l2 * ws[2] / invw);
-                    let mut n = [0.0f32; 3];
-                    for k in 0..3 {
-                        n[k] = p0 * na[0][k] + p1 * na[1][k] + p2 * na[2][k];
-                    }
-                    let n = normalize(n);
-                    let n = if n[2] < 0.0 { [-n[0], -n[1], -n[2]] } else { n }; // two-sided
-                    let albedo = if let (Some(tx), Some(uv)) = (tex, uv_v) {
+                    let k = 1.0 / invw;
+                    let (p0, p1, p2) = (e0 * ws[0] * k, e1 * ws[1] * k, e2 * ws[2] * k);
+                    let rgb = if let (Some(tx), Some(uv)) = (tex, uv_v) {
                         let uu = p0 * uv[0][0] + p1 * uv[1][0] + p2 * uv[2][0];
                         let vv = p0 * uv[0][1] + p1 * uv[1][1] + p2 * uv[2][1];
-                        tx.sample(uu, vv)
+                        let al = tx.sample(uu, vv);
+                        let shade = p0 * lv[0][0] + p1 * lv[1][0] + p2 * lv[2][0];
+                        let spec = p0 * lv[0][1] + p1 * lv[1][1] + p2 * lv[2][1];
+                        [al[0] * shade + spec, al[1] * shade + spec, al[2] * shade + spec]
                     } else {
-                        let mut al = [0.0f32; 3];
-                        for k in 0..3 {
-                            al[k] = p0 * albedo_v[0][k] + p1 * albedo_v[1][k] + p2 * albedo_v[2][k];
-                        }
-                        al
+                        [
+                            p0 * col_v[0][0] + p1 * col_v[1][0] + p2 * col_v[2][0],
+                            p0 * col_v[0][1] + p1 * col_v[1][1] + p2 * col_v[2][1],
+                            p0 * col_v[0][2] + p1 * col_v[1][2] + p2 * col_v[2][2],
+                        ]
                     };
-                    let diff = dot(n, light).max(0.0);
-                    let spec = dot(n, half).max(0.0).powi(24) * 0.12;
-                    let shade = 0.28 + 0.78 * diff;
-                    self.color[idx] = [
-                        (albedo[0] * shade + spec).min(1.0),
-                        (albedo[1] * shade + spec).min(1.0),
-                        (albedo[2] * shade + spec).min(1.0),
-                    ];
+                    self.color[idx] = rgb.map(|c| (c * 255.0 + 0.5).clamp(0.0, 255.0) as u8);
                 }
             }
         }
         // resolve: box filter s×s
         let (ow, oh) = (o.width as usize, o.height as usize);
         let mut rgb = vec![0u8; ow * oh * 3];
-        let norm = 255.0 / (s * s) as f32;
+        let n = (s * s) as u32;
         for y in 0..oh {
             for x in 0..ow {
-                let mut acc = [0.0f32; 3];
+                let mut acc = [0u32; 3];
                 for sy in 0..s {
                     let row = (y * s + sy) * w + x * s;
-                    for sx in 0..s {
-                        let c = self.color[row + sx];
-                        acc[0] += c[0];
-                        acc[1] += c[1];
-                        acc[2] += c[2];
+                    for c in &self.color[row..row + s] {
+                        acc[0] += c[0] as u32;
+                        acc[1] += c[1] as u32;
+                        acc[2] += c[2] as u32;
                     }
                 }
                 let k = (y * ow + x) * 3;
                 for ch in 0..3 {
-                    rgb[k + ch] = (acc[ch] * norm + 0.5).clamp(0.0, 255.0) as u8;
+                    rgb[k + ch] = ((acc[ch] + n / 2) / n) as u8;
                 }
             }
         }
