@@ -119,28 +119,7 @@ impl GaussianHmm {
     }
 
     fn forward_backward(&self, logb: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>, f64) {
-        let (t_n, s_n) = (logb.nrows(), logb.ncols());
-        let mut a = DMatrix::from_element(t_n, s_n, f64::NEG_INFINITY);
-        let mut b = DMatrix::zeros(t_n, s_n);
-        if t_n == 0 {
-            return (a, b, 0.0);
-        }
-        for s in 0..s_n {
-            a[(0, s)] = self.log_start[s] + logb[(0, s)];
-        }
-        for t in 1..t_n {
-            for j in 0..s_n {
-                a[(t, j)] = logsumexp((0..s_n).map(|i| a[(t - 1, i)] + self.log_trans[i][j])) + logb[(t, j)];
-            }
-        }
-        for t in (0..t_n - 1).rev() {
-            for i in 0..s_n {
-                b[(t, i)] =
-                    logsumexp((0..s_n).map(|j| self.log_trans[i][j] + logb[(t + 1, j)] + b[(t + 1, j)]));
-            }
-        }
-        let ll = logsumexp((0..s_n).map(|s| a[(t_n - 1, s)]));
-        (a, b, ll)
+        forward_backward(&self.log_start, &self.log_trans, logb)
     }
 
     /// log P(X | θ) of one sequence.
@@ -243,6 +222,41 @@ impl GaussianHmm {
             2f64.powf(-sum / n as f64)
         }
     }
+}
+
+/// Log-space forward and backward variables (T × S each) and log P(X | θ) for log-scores `logb`.
+pub fn forward_backward(
+    log_start: &[f64],
+    log_trans: &[Vec<f64>],
+    logb: &DMatrix<f64>,
+) -> (DMatrix<f64>, DMatrix<f64>, f64) {
+    let (t_n, s_n) = (logb.nrows(), logb.ncols());
+    let mut a = DMatrix::from_element(t_n, s_n, f64::NEG_INFINITY);
+    let mut b = DMatrix::zeros(t_n, s_n);
+    if t_n == 0 {
+        return (a, b, 0.0);
+    }
+    for s in 0..s_n {
+        a[(0, s)] = log_start[s] + logb[(0, s)];
+    }
+    for t in 1..t_n {
+        for j in 0..s_n {
+            a[(t, j)] = logsumexp((0..s_n).map(|i| a[(t - 1, i)] + log_trans[i][j])) + logb[(t, j)];
+        }
+    }
+    for t in (0..t_n - 1).rev() {
+        for i in 0..s_n {
+            b[(t, i)] = logsumexp((0..s_n).map(|j| log_trans[i][j] + logb[(t + 1, j)] + b[(t + 1, j)]));
+        }
+    }
+    let ll = logsumexp((0..s_n).map(|s| a[(t_n - 1, s)]));
+    (a, b, ll)
+}
+
+/// State posteriors γ_t(s) = P(s_t = s | X) (T × S) for log-scores `logb`.
+pub fn posteriors(log_start: &[f64], log_trans: &[Vec<f64>], logb: &DMatrix<f64>) -> DMatrix<f64> {
+    let (a, b, ll) = forward_backward(log_start, log_trans, logb);
+    DMatrix::from_fn(logb.nrows(), logb.ncols(), |t, s| (a[(t, s)] + b[(t, s)] - ll).exp())
 }
 
 /// Viterbi over log-scores: `logb` is T × S (log emission, or the hybrid decoder's scaled

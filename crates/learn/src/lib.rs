@@ -5,6 +5,8 @@
 //! trained by Levenberg–Marquardt, scores 2-D features against each state ([`mlp`]); Viterbi combines
 //! both over a whole sequence.
 
+pub mod features;
 pub mod hmm;
 pub mod isodata;
+pub mod mapper;
 pub mod mlp;

@@ -4,6 +4,8 @@ pub mod detect;
 pub mod ert;
 pub mod io;
 pub mod landmarks;
+pub mod shape;
 pub mod video;
 
 pub use landmarks::{FaceBox, Irises, Landmarks68, Point2};
+pub use shape::Similarity2;
