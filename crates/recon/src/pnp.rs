@@ -211,33 +211,30 @@ pub fn dlt(obj: &[Vector3<f64>], img: &[Vector2<f64>]) -> Option<HeadPose> {
         return None;
     }
     let s = 3f64.sqrt() / mean;
-    let rows = 2 * n;
-    let a = nalgebra::DMatrix::from_fn(rows.max(12), 12, |r, col| {
-        if r >= rows {
-            return 0.0;
-        }
-        let (i, which) = (r / 2, r % 2);
-        let q = (obj[i] - c) * s;
+    // Normal equations AᵀA of the 2n × 12 DLT system, accumulated without forming A.
+    let mut ata = SMatrix::<f64, 12, 12>::zeros();
+    for (o, m) in obj.iter().zip(img) {
+        let q = (o - c) * s;
         let x = [q.x, q.y, q.z, 1.0];
-        let m = if which == 0 { img[i].x } else { img[i].y };
-        let block = col / 4;
-        let k = col % 4;
-        match (which, block) {
-            (0, 0) | (1, 1) => x[k],
-            (_, 2) => -m * x[k],
-            _ => 0.0,
+        for (which, coord) in [(0usize, m.x), (1usize, m.y)] {
+            let mut row = SVector::<f64, 12>::zeros();
+            for k in 0..4 {
+                row[which * 4 + k] = x[k];
+                row[8 + k] = -coord * x[k];
+            }
+            ata += row * row.transpose();
         }
-    });
-    let svd = a.svd(false, true);
-    let vt = svd.v_t?;
-    let sv = &svd.singular_values;
-    let mut order: Vec<usize> = (0..sv.len()).collect();
-    order.sort_by(|&x, &y| sv[y].total_cmp(&sv[x]));
-    let last = order[order.len() - 1];
-    if sv[order[order.len() - 2]] < 1e-9 * sv[order[0]] {
+    }
+    let eig = ata.symmetric_eigen();
+    let mut order: Vec<usize> = (0..12).collect();
+    order.sort_by(|&x, &y| eig.eigenvalues[y].total_cmp(&eig.eigenvalues[x]));
+    let last = order[11];
+    // Eigenvalues are squared singular values.
+    if eig.eigenvalues[order[10]].max(0.0).sqrt() < 1e-9 * eig.eigenvalues[order[0]].max(0.0).sqrt() {
         return None;
     }
-    let p = SMatrix::<f64, 3, 4>::from_row_slice(&(0..12).map(|j| vt[(last, j)]).collect::<Vec<_>>());
+    let v: Vec<f64> = (0..12).map(|j| eig.eigenvectors[(j, last)]).collect();
+    let p = SMatrix::<f64, 3, 4>::from_row_slice(&v);
     let m: Matrix3<f64> = p.fixed_view::<3, 3>(0, 0).into_owned();
     let svd3 = m.svd(true, true);
     let (u, v_t) = (svd3.u?, svd3.v_t?);

@@ -757,9 +757,11 @@ pub fn triangulate(
             ztb += z * rhs;
         }
     }
-    let eig = ztz.symmetric_eigenvalues();
-    let (lo, hi) = (eig.min(), eig.max());
-    if hi.is_nan() || hi <= 0.0 || lo < 1e-12 * hi {
+    // Conditioning guard without an eigen-solve: det / (trace / 3)³ is the product of the
+    // eigenvalues relative to their mean cubed, tiny when the rays are (nearly) parallel.
+    let tr = ztz.trace() / 3.0;
+    let det = ztz.determinant();
+    if !(tr.is_finite() && det.is_finite()) || tr <= 0.0 || det <= 1e-14 * tr * tr * tr {
         return None;
     }
     let m = ztz.cholesky()?.solve(&ztb);
@@ -810,6 +812,9 @@ pub fn refine_point(
             }
         }
         let Some(step) = jtj.cholesky().map(|ch| ch.solve(&jtr)) else { break };
+        if step.norm() <= 1e-12 * x.norm() {
+            break;
+        }
         let cand = x - step;
         let cc = cost(&cand);
         if cc.is_nan() || cc >= c {
