@@ -8,9 +8,13 @@
 //!   expressions as FAP vectors.
 //! - [`render`]: headless CPU rasteriser; [`video`]: PNG / MP4 (ffmpeg) / GIF output;
 //!   [`gltf`]: GLB export with one morph target per animated FAP.
+//! - [`arkit`]: FAP sequence → ARKit-52 blendshape weights (Live Link Face CSV) by bounded NNLS;
+//!   [`compose`]: side-by-side video frame with landmarks | rendered face.
 //! - [`player`]: plays a FAP sequence on a model into video frames and/or a GLB file.
 
+pub mod arkit;
 pub mod binding;
+pub mod compose;
 pub mod deform;
 pub mod error;
 pub mod gltf;
