@@ -12,9 +12,11 @@
 //! install is `apt-get install ffmpeg` plus `cargo install`, with no `libclang`/bindgen, no `-dev`
 //! packages and no ABI coupling to one FFmpeg release; the same binary encodes the overlay and animation
 //! MP4s (libx264), and its output is bit-identical to what users get from `ffmpeg` themselves. The cost is
-//! one copy of each RGB frame through a pipe, which is small next to decoding: see the `video_decode`
-//! criterion bench (`cargo bench -p track --bench video_decode`), which times this reader against
-//! `ffmpeg -f null` (decode only) on `carphone.mp4` (176×144, 120 frames, H.264).
+//! one copy of each RGB frame through a pipe plus the start-up of `ffprobe` and `ffmpeg`. Measured with
+//! the `video_decode` criterion bench (`cargo bench -p track --bench video_decode`) on `carphone.mp4`
+//! (176×144, 120 frames, H.264) on a loaded 2-core machine: `ffmpeg -f null` (decode only, one thread)
+//! 329 ms, this reader (probe + decode + rgb24 + pipe) 412 ms (≈290 fps including both process
+//! start-ups), the native Y4M reader on the same frames 126 ms (≈950 fps).
 //!
 //! Bad input gives a clear [`VideoError`] (missing file, not a video, no frames, header dimensions above
 //! [`OpenOptions::max_pixels`] — checked before any frame buffer is allocated — ffmpeg missing) or, for a
