@@ -1,4 +1,4 @@
-//! FAPs → ARKit-52 blendshape weights (the CSV layout of Epic's Live Link Face app).
+//! FAPs ↔ ARKit-52 blendshape weights (the CSV layout of Epic's Live Link Face app).
 //!
 //! The ARKit-topology neutral face (`shared/data/models3d/arkit`, bound to MPEG-4 feature points from
 //! its 68 landmark vertices, see [`crate::models`]) is deformed by a FAP frame with the FAP engine;
@@ -6,8 +6,10 @@
 //! displacement field by bounded non-negative least squares, `min ‖A w − d‖²` with `0 ≤ w ≤ 1`,
 //! solved by projected coordinate descent on the normal equations. Head and eye rotations (FAPs
 //! 48–50, 23–26) are not blendshapes: they go to the HeadYaw/HeadPitch/HeadRoll and
-//! Left/RightEyeYaw/Pitch columns in radians (ARKit sign conventions are not applied: yaw/pitch/roll
-//! keep the MPEG-4 signs, positive yaw = towards the subject's left).
+//! Left/RightEyeYaw/Pitch columns in radians, keeping the MPEG-4 signs (positive yaw = towards the
+//! subject's left; ARKit's own sign conventions are not applied). [`read_live_link_csv`] maps such a
+//! CSV back to FAPs: the blendshapes are applied to the ARKit mesh and each FAP is read off the
+//! motion of its feature point along the FAP's direction, in FAPU.
 
 use crate::deform::FapEngine;
 use crate::error::{AnimateError, Result};
@@ -202,6 +204,101 @@ pub fn live_link_csv(
         ));
     }
     Ok(out)
+}
+
+/// The reverse mapping: FAP values that a set of ARKit weights implies on the ARKit model — each
+/// translational FAP is the motion of its feature point along the FAP's direction, in its FAPU
+/// (open_jaw: the downward motion of 2.1 in MNS). Head angles (radians) become FAPs 48–50.
+pub fn faps_from_weights(
+    rig: &ArkitRig,
+    model: &FaceModel,
+    weights: &[f32],
+    head_ypr: [f32; 3],
+) -> fba::FapFrame {
+    let n = model.skin_vertices;
+    let mut pos: Vec<[f32; 3]> = model.mesh.positions.clone();
+    for (s, &w) in weights.iter().enumerate().take(rig.deltas.len()) {
+        if w == 0.0 {
+            continue;
+        }
+        for (p, d) in pos.iter_mut().take(n).zip(&rig.deltas[s]) {
+            p[0] += w * d[0];
+            p[1] += w * d[1];
+            p[2] += w * d[2];
+        }
+    }
+    let mut f = fba::FapFrame::default();
+    for def in fba::FAPS.iter() {
+        let (Some(dir), Some(point)) = (def.direction(), def.point()) else { continue };
+        let Some(bp) = model.binding.points.get(&point) else { continue };
+        let d = sub(bp.position(&model.mesh, &pos), bp.position(&model.mesh, &model.mesh.positions));
+        let unit = model.fapu.get(def.unit);
+        if unit > 0.0 {
+            f.set(def.number, (d[0] * dir[0] + d[1] * dir[1] + d[2] * dir[2]) / unit);
+        }
+    }
+    let au = model.fapu.au;
+    f.set(49, head_ypr[0] / au);
+    f.set(48, head_ypr[1] / au);
+    f.set(50, head_ypr[2] / au);
+    f
+}
+
+/// Read a Live Link Face CSV (columns found by name; missing shapes count as 0) into FAPs at `fps`.
+pub fn read_live_link_csv(
+    rig: &ArkitRig,
+    model: &FaceModel,
+    text: &str,
+    fps: f32,
+    path: &Path,
+) -> Result<FapSequence> {
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines.next().ok_or_else(|| AnimateError::parse(path, 1, "empty CSV"))?;
+    let cols: Vec<&str> = header.split(',').map(|c| c.trim()).collect();
+    let find = |name: &str| cols.iter().position(|c| c.eq_ignore_ascii_case(name));
+    let shape_cols: Vec<Option<usize>> = rig.names.iter().map(|n| find(n)).collect();
+    if shape_cols.iter().all(|c| c.is_none()) {
+        return Err(AnimateError::parse(path, 1, "no ARKit blendshape columns (e.g. JawOpen) in the header"));
+    }
+    let head: Vec<Option<usize>> = ["HeadYaw", "HeadPitch", "HeadRoll"].iter().map(|n| find(n)).collect();
+    let mut seq =
+        FapSequence::new(path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(), fps);
+    for (ln, line) in lines {
+        let cells: Vec<&str> = line.split(',').map(|c| c.trim()).collect();
+        let num = |c: Option<usize>| -> Result<f32> {
+            match c {
+                None => Ok(0.0),
+                Some(i) => cells
+                    .get(i)
+                    .ok_or_else(|| {
+                        AnimateError::parse(
+                            path,
+                            ln + 1,
+                            format!("row has {} cells, expected {}", cells.len(), cols.len()),
+                        )
+                    })?
+                    .parse::<f32>()
+                    .map_err(|_| {
+                        AnimateError::parse(path, ln + 1, format!("column {:?} is not a number", cols[i]))
+                    })
+                    .and_then(|v| {
+                        if v.is_finite() {
+                            Ok(v)
+                        } else {
+                            Err(AnimateError::parse(
+                                path,
+                                ln + 1,
+                                format!("column {:?} is not finite", cols[i]),
+                            ))
+                        }
+                    }),
+            }
+        };
+        let w: Vec<f32> = shape_cols.iter().map(|&c| num(c)).collect::<Result<_>>()?;
+        let h = [num(head[0])?, num(head[1])?, num(head[2])?];
+        seq.frames.push(faps_from_weights(rig, model, &w, h));
+    }
+    Ok(seq)
 }
 
 #[cfg(test)]

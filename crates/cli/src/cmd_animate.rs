@@ -47,6 +47,9 @@ pub struct AnimateArgs {
     /// Also write every frame as PNG into this folder.
     #[arg(long)]
     pub stills: Option<PathBuf>,
+    /// Also write ARKit-52 blendshape weights (Live Link Face CSV layout), fitted on the ARKit mesh.
+    #[arg(long)]
+    pub arkit_csv: Option<PathBuf>,
     /// Frame width and height in pixels.
     #[arg(long, default_value_t = 512)]
     pub size: u32,
@@ -62,14 +65,13 @@ pub struct AnimateArgs {
 }
 
 pub fn run(args: &AnimateArgs) -> anyhow::Result<()> {
-    if args.output.is_none() && args.glb.is_none() && args.stills.is_none() {
-        return Err(user("nothing to write: give -o VIDEO, --glb FILE or --stills DIR"));
+    if args.output.is_none() && args.glb.is_none() && args.stills.is_none() && args.arkit_csv.is_none() {
+        return Err(user("nothing to write: give -o VIDEO, --glb FILE, --stills DIR or --arkit-csv FILE"));
     }
     if args.size < 16 || args.size > 4096 || args.size % 2 != 0 {
         return Err(user(format!("--size {} must be an even number in 16..=4096", args.size)));
     }
-    let (seq, _) = fba::seqio::read_any(&args.input, fba::ReadOptions { lenient: true })
-        .map_err(|e| user(format!("{}: {e}", args.input.display())))?;
+    let (seq, _) = fba::seqio::read_any(&args.input, fba::ReadOptions { lenient: true }).map_err(user)?;
     if seq.frames.is_empty() {
         return Err(user(format!("{}: no frames", args.input.display())));
     }
@@ -121,6 +123,20 @@ pub fn run(args: &AnimateArgs) -> anyhow::Result<()> {
     if let Some(p) = &args.glb {
         let s = animate::gltf::export_glb(&model, &engine, &seq, p)?;
         summary["glb"] = serde_json::json!({"path": p, "bytes": s.bytes, "morph_targets": s.morph_faps, "vertices": s.vertices});
+    }
+    if let Some(p) = &args.arkit_csv {
+        let rig = animate::arkit::ArkitRig::load(&data).map_err(user)?;
+        let (am, ae) = if model.mesh.name == "arkit-neutral" {
+            (model.clone(), engine.clone())
+        } else {
+            load_model("arkit", &data)?
+        };
+        let csv = animate::arkit::live_link_csv(&rig, &am, &ae, &seq)?;
+        animate::video::write_atomic(p, |tmp| {
+            std::fs::write(tmp, &csv)
+                .map_err(|e| animate::AnimateError::Io { path: tmp.to_path_buf(), source: e })
+        })?;
+        summary["arkit_csv"] = serde_json::json!(p);
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
