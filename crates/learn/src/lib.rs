@@ -10,3 +10,4 @@ pub mod hmm;
 pub mod isodata;
 pub mod mapper;
 pub mod mlp;
+pub mod synth;
