@@ -201,8 +201,8 @@ pub fn generate(spec: &PerformanceSpec) -> FapSequence {
         }
         for &(s, len, amp) in &brows {
             let e = envelope(t, s, 0.2, len, 0.3);
-            for f in 31..=36 {
-                v[f] += amp * e * if f >= 35 { 0.8 } else { 1.0 };
+            for (f, x) in v.iter_mut().enumerate().take(37).skip(31) {
+                *x += amp * e * if f >= 35 { 0.8 } else { 1.0 };
             }
         }
         // Gaze: fast saccades (~50 ms) to the latest target.
