@@ -9,7 +9,8 @@
 //!                          null ] }
 //! ```
 //! (`null` = no face in that frame; `irises` optional; pixels, 0-based, origin at the top-left
-//! pixel's centre.)
+//! pixel's centre.) The track JSON that `mpeg4face track` writes (frames with `"landmarks": null`
+//! when lost, `"irises": [[x, y], [x, y]]`, plus index, time, box and confidence) reads as well.
 
 use std::path::Path;
 
@@ -41,22 +42,36 @@ pub struct Track2d {
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct IrisJson {
-    left: [f64; 2],
-    right: [f64; 2],
+#[serde(untagged)]
+enum IrisJson {
+    Named {
+        left: [f64; 2],
+        right: [f64; 2],
+    },
+    /// `[left, right]`, as `mpeg4face track` writes it.
+    Pair([[f64; 2]; 2]),
 }
 
+impl IrisJson {
+    fn points(&self) -> (Vector2<f64>, Vector2<f64>) {
+        let (l, r) = match self {
+            IrisJson::Named { left, right } => (left, right),
+            IrisJson::Pair([left, right]) => (left, right),
+        };
+        (Vector2::new(l[0], l[1]), Vector2::new(r[0], r[1]))
+    }
+}
+
+/// A frame of either JSON form; the extra fields of `mpeg4face track` (index, time, box,
+/// confidence) are accepted and ignored.
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
 struct FrameJson {
-    landmarks: Vec<[f64; 2]>,
+    landmarks: Option<Vec<[f64; 2]>>,
     #[serde(default)]
     irises: Option<IrisJson>,
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
 struct TrackJson {
     #[serde(default = "default_fps")]
     fps: f32,
@@ -102,18 +117,16 @@ impl Track2d {
                 .into_iter()
                 .enumerate()
                 .map(|(i, f)| {
-                    let Some(f) = f else { return Ok(None) };
-                    if f.landmarks.len() != 68 {
+                    let Some(FrameJson { landmarks: Some(landmarks), irises }) = f else { return Ok(None) };
+                    if landmarks.len() != 68 {
                         return Err(bad(format!(
                             "frame {i}: expected 68 landmarks, found {}",
-                            f.landmarks.len()
+                            landmarks.len()
                         )));
                     }
                     Ok(Some(Frame2d {
-                        landmarks: f.landmarks.iter().map(|p| Vector2::new(p[0], p[1])).collect(),
-                        irises: f.irises.map(|ir| {
-                            (Vector2::new(ir.left[0], ir.left[1]), Vector2::new(ir.right[0], ir.right[1]))
-                        }),
+                        landmarks: landmarks.iter().map(|p| Vector2::new(p[0], p[1])).collect(),
+                        irises: irises.map(|ir| ir.points()),
                     }))
                 })
                 .collect::<Result<Vec<_>>>()?;
@@ -501,6 +514,13 @@ mod tests {
         std::fs::write(&path, short.to_string()).unwrap();
         let e = Track2d::load(&path).unwrap_err().to_string();
         assert!(e.contains("t.json") && e.contains("68"), "{e}");
+        let tracked = serde_json::json!({ "fps": 30.0, "width": 640, "height": 480, "method": "ert+kalman-pca", "model": "m",
+            "frames": [ { "index": 0, "time": 0.0, "landmarks": pts, "irises": [[1.0, 2.0], [3.0, 4.0]], "box": null, "confidence": 1.0 },
+                        { "index": 1, "time": 0.033, "landmarks": null, "irises": null, "box": null, "confidence": 0.0 } ] });
+        std::fs::write(&path, tracked.to_string()).unwrap();
+        let t = Track2d::load(&path).unwrap();
+        assert!(t.frames[1].is_none());
+        assert_eq!(t.frames[0].as_ref().unwrap().irises.unwrap().1, Vector2::new(3.0, 4.0));
         let csv = dir.path().join("t.csv");
         let rows = vec![
             track::io::SequenceRow {
