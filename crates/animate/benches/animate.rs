@@ -38,9 +38,50 @@ fn bench(c: &mut Criterion) {
     }
 }
 
+/// Thread CPU time (the figure that does not depend on how loaded the shared machine is).
+fn thread_cpu() -> std::time::Duration {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    std::time::Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+fn bench_cpu(c: &mut Criterion) {
+    let frame = joy_peak();
+    for (name, model) in
+        [("canonical", FaceModel::canonical(data()).unwrap()), ("james", FaceModel::james(data()).unwrap())]
+    {
+        let engine = FapEngine::new(&model);
+        let mut out = vec![];
+        engine.deform(&frame, &mut out);
+        let cam = player::face_camera(&model, 1.0);
+        for ss in [1u32, 2] {
+            let mut r = Renderer::new(RenderOptions { supersample: ss, ..Default::default() });
+            c.bench_function(&format!("cpu_render_512_ss{ss}_{name}"), |b| {
+                b.iter_custom(|n| {
+                    let t = thread_cpu();
+                    for _ in 0..n {
+                        black_box(r.render(&model.mesh, &out, &cam));
+                    }
+                    thread_cpu() - t
+                })
+            });
+        }
+        c.bench_function(&format!("cpu_deform_joy_{name}"), |b| {
+            b.iter_custom(|n| {
+                let t = thread_cpu();
+                for _ in 0..n {
+                    black_box(engine.deform(&frame, &mut out));
+                }
+                thread_cpu() - t
+            })
+        });
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
-    targets = bench
+    targets = bench, bench_cpu
 }
 criterion_main!(benches);
