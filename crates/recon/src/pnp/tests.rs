@@ -135,3 +135,22 @@ proptest::proptest! {
         proptest::prop_assert!(rotation_angle(&pose.rotation, &truth.rotation) < 1e-7);
     }
 }
+
+#[test]
+fn head_axes_agree_with_fba_fap_table() {
+    // FAPs 48, 49, 50 rotate right-handedly about the face frame's x, y, z (fba::FapDef), which is
+    // what HeadAngles::rotation composes.
+    for (n, axis) in [(48u8, [1.0f32, 0.0, 0.0]), (49, [0.0, 1.0, 0.0]), (50, [0.0, 0.0, 1.0])] {
+        assert_eq!(fba::fap_def(n).unwrap().rotation_axis(), Some(axis), "FAP {n}");
+    }
+    let only = |pitch, yaw, roll| HeadAngles { pitch, yaw, roll }.rotation();
+    assert!(
+        rotation_angle(&only(0.3, 0.0, 0.0), &Rotation3::from_axis_angle(&Vector3::x_axis(), 0.3)) < 1e-12
+    );
+    assert!(
+        rotation_angle(&only(0.0, 0.3, 0.0), &Rotation3::from_axis_angle(&Vector3::y_axis(), 0.3)) < 1e-12
+    );
+    assert!(
+        rotation_angle(&only(0.0, 0.0, 0.3), &Rotation3::from_axis_angle(&Vector3::z_axis(), 0.3)) < 1e-12
+    );
+}
