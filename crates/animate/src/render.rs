@@ -191,6 +191,23 @@ impl Renderer {
             for y in miny..=maxy {
                 let py = y as f32 + 0.5;
                 let row = y * w;
+                // narrow the row to the span where all three edge functions can be ≥ 0 (one-sample
+                // margin; the per-sample test below stays exact)
+                let (mut xa, mut xb) = (minx as f32, maxx as f32);
+                for (ea, eb, ec) in [(a0, b0, c0), (a1, b1, c1), (a2, b2, c2)] {
+                    let rest = eb * py + ec;
+                    if ea > 1e-12 {
+                        xa = xa.max(-rest / ea - 0.5 - 1.0);
+                    } else if ea < -1e-12 {
+                        xb = xb.min(-rest / ea - 0.5 + 1.0);
+                    } else if rest < 0.0 {
+                        xb = -1.0;
+                    }
+                }
+                if xb < xa {
+                    continue;
+                }
+                let (minx, maxx) = (xa.floor().max(minx as f32) as usize, (xb.ceil() as usize).min(maxx));
                 let px0 = minx as f32 + 0.5;
                 let mut l0 = a0 * px0 + b0 * py + c0;
                 let mut l1 = a1 * px0 + b1 * py + c1;
