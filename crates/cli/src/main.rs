@@ -5,6 +5,7 @@
 
 mod cmd_animate;
 mod cmd_fap;
+mod cmd_track;
 mod exit;
 mod plot;
 
@@ -38,6 +39,10 @@ enum Command {
     Animate(cmd_animate::AnimateArgs),
     /// Render one expression or viseme of a 3-D face as PNG.
     Pose(cmd_animate::PoseArgs),
+    /// 68 landmarks per frame of a video by the Kalman-PCA tracker: track JSON, CSV, overlay MP4.
+    Track(cmd_track::TrackArgs),
+    /// Learn the tracker's shape PCA model from a folder of 68-point .pts annotations.
+    TrainShapePca(cmd_track::TrainShapePcaArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -45,6 +50,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Fap(c) => cmd_fap::run(c),
         Command::Animate(a) => cmd_animate::run(&a),
         Command::Pose(a) => cmd_animate::run_pose(&a),
+        Command::Track(a) => cmd_track::run(&a),
+        Command::TrainShapePca(a) => cmd_track::run_train(&a),
     }
 }
 

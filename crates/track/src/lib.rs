@@ -5,6 +5,7 @@ pub mod ert;
 pub mod io;
 pub mod landmarks;
 pub mod shape;
+pub mod tracker;
 pub mod video;
 
 pub use landmarks::{FaceBox, Irises, Landmarks68, Point2};

@@ -1,0 +1,235 @@
+//! `mpeg4face track VIDEO -o track.json`: 68 landmarks per frame by the Kalman-PCA tracker (paper
+//! §III-D, `track::tracker`), with an optional overlay video, CSV and a jitter/speed report; and
+//! `mpeg4face train-shape-pca DIR`, which learns the tracker's shape model from `.pts` annotations.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use track::tracker::{jitter, Jitter, ShapePca, Track, Tracker, TrackerConfig, TrackerStats};
+use track::video::{VideoReader, VideoWriter};
+
+use crate::exit::user;
+
+#[derive(Args)]
+pub struct TrackArgs {
+    /// Input video (any file ffmpeg reads, .y4m, or a folder of images).
+    pub video: PathBuf,
+    /// Output track JSON.
+    #[arg(short, long, required_unless_present = "jitter_report")]
+    pub output: Option<PathBuf>,
+    /// Also write an MP4 with the landmarks and box drawn on every frame.
+    #[arg(long)]
+    pub overlay: Option<PathBuf>,
+    /// Also write the landmarks as wide CSV (index,time_s,x0,y0,...) beside the JSON (same name, .csv).
+    #[arg(long)]
+    pub csv: bool,
+    /// Detect and fit every frame independently (no Kalman filter, no tracking).
+    #[arg(long)]
+    pub no_kalman: bool,
+    /// Which face to follow when (re)detecting: 0 = the largest, 1 = the second largest, ...
+    #[arg(long, default_value_t = 0)]
+    pub face: usize,
+    /// Track the video both ways (Kalman and per-frame), print jitter, frames tracked and speed.
+    #[arg(long)]
+    pub jitter_report: bool,
+    /// With --jitter-report: print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct TrainShapePcaArgs {
+    /// Folder of iBUG 68-point `.pts` files (e.g. LFPW train).
+    pub dir: PathBuf,
+    /// Output model JSON.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Number of principal modes to keep.
+    #[arg(long, default_value_t = 20)]
+    pub modes: usize,
+}
+
+pub fn run_train(a: &TrainShapePcaArgs) -> anyhow::Result<()> {
+    let m = ShapePca::train_from_dir(&a.dir, a.modes).map_err(user)?;
+    track::io::write_atomic(&a.output, m.to_json().as_bytes()).map_err(user)?;
+    eprintln!(
+        "{}: {} shapes, {} modes explain {:.2}% of the aligned shape variance",
+        a.output.display(),
+        m.samples,
+        m.n_modes(),
+        100.0 * m.explained_variance
+    );
+    Ok(())
+}
+
+fn open(video: &Path) -> anyhow::Result<VideoReader> {
+    VideoReader::open(video).map_err(user)
+}
+
+fn new_tracker(kalman: bool, face: usize) -> anyhow::Result<Tracker> {
+    let config = TrackerConfig { kalman, face, ..TrackerConfig::default() };
+    Tracker::with_default_models(config).map_err(|e| user(format!("loading the tracker's models: {e}")))
+}
+
+fn progress(reader: &VideoReader, what: &str) -> ProgressBar {
+    let bar = match reader.info().frames {
+        Some(n) => ProgressBar::new(n as u64),
+        None => ProgressBar::new_spinner(),
+    };
+    if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames {per_sec} eta {eta}")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(what.to_string());
+    bar
+}
+
+pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
+    if a.jitter_report {
+        return report(a);
+    }
+    let output = a.output.as_ref().context("--output is required")?;
+    let mut reader = open(&a.video)?;
+    let mut tracker = new_tracker(!a.no_kalman, a.face)?;
+    let info = reader.info().clone();
+    let mut writer = match &a.overlay {
+        Some(p) => Some(VideoWriter::create(p, info.width, info.height, info.fps).map_err(user)?),
+        None => None,
+    };
+    let bar = progress(&reader, &a.video.display().to_string());
+    let track = tracker
+        .track_video(&mut reader, |f, t| {
+            bar.inc(1);
+            if let Some(w) = writer.as_mut() {
+                let mut img = f.image.clone();
+                track::tracker::draw_overlay(&mut img, t);
+                w.write(&img).map_err(|e| e.to_string())?;
+            }
+            Ok(())
+        })
+        .map_err(|e| user(format!("{}: {e}", a.video.display())))?;
+    bar.finish_and_clear();
+    for w in reader.warnings() {
+        eprintln!("warning: {}: {w}", a.video.display());
+    }
+    let json = serde_json::to_string(&track).context("serialising the track")?;
+    track::io::write_atomic(output, json.as_bytes()).map_err(user)?;
+    if a.csv {
+        let csv_path = output.with_extension("csv");
+        let text = track::io::format_sequence_csv(&track.csv_rows(), 68);
+        track::io::write_atomic(&csv_path, text.as_bytes()).map_err(user)?;
+    }
+    if let Some(w) = writer {
+        w.finish().map_err(user)?;
+    }
+    eprintln!(
+        "{}: {} of {} frames tracked ({}), {} detections, {} losses",
+        output.display(),
+        track.tracked_frames(),
+        track.frames.len(),
+        track.method,
+        tracker.stats.detections,
+        tracker.stats.losses
+    );
+    Ok(())
+}
+
+/// One way of tracking in the report.
+#[derive(Serialize)]
+struct ModeReport {
+    method: String,
+    frames: usize,
+    tracked: usize,
+    jitter: Option<Jitter>,
+    detections: usize,
+    losses: usize,
+    detect_ms: f64,
+    landmark_ms: f64,
+    fps_end_to_end: f64,
+}
+
+#[derive(Serialize)]
+struct Report {
+    video: String,
+    width: u32,
+    height: u32,
+    decode_fps: f64,
+    kalman: ModeReport,
+    per_frame: ModeReport,
+    /// Kalman jitter / per-frame jitter.
+    jitter_ratio: Option<f64>,
+}
+
+fn mode_report(track: &Track, stats: &TrackerStats, secs: f64) -> ModeReport {
+    let per = |d: std::time::Duration, n: usize| if n == 0 { 0.0 } else { d.as_secs_f64() * 1e3 / n as f64 };
+    ModeReport {
+        method: track.method.clone(),
+        frames: track.frames.len(),
+        tracked: track.tracked_frames(),
+        jitter: jitter(&track.frames),
+        detections: stats.detections,
+        losses: stats.losses,
+        detect_ms: per(stats.detect_time, stats.detections),
+        landmark_ms: per(stats.landmark_time, stats.landmark_calls),
+        fps_end_to_end: if secs > 0.0 { track.frames.len() as f64 / secs } else { 0.0 },
+    }
+}
+
+fn report(a: &TrackArgs) -> anyhow::Result<()> {
+    let mut reader = open(&a.video)?;
+    let info = reader.info().clone();
+    let t = Instant::now();
+    let mut n = 0usize;
+    for f in reader.by_ref() {
+        f.map_err(|e| user(format!("{}: frame {n}: {e}", a.video.display())))?;
+        n += 1;
+    }
+    let decode_fps = n as f64 / t.elapsed().as_secs_f64().max(1e-9);
+    let mut modes = Vec::new();
+    for kalman in [true, false] {
+        let mut tracker = new_tracker(kalman, a.face)?;
+        let mut reader = open(&a.video)?;
+        let t = Instant::now();
+        let track = tracker
+            .track_video(&mut reader, |_, _| Ok(()))
+            .map_err(|e| user(format!("{}: {e}", a.video.display())))?;
+        modes.push(mode_report(&track, &tracker.stats, t.elapsed().as_secs_f64()));
+    }
+    let per_frame = modes.pop().context("two modes")?;
+    let kalman = modes.pop().context("two modes")?;
+    let jitter_ratio = match (kalman.jitter, per_frame.jitter) {
+        (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
+        _ => None,
+    };
+    let r = Report {
+        video: a.video.display().to_string(),
+        width: info.width,
+        height: info.height,
+        decode_fps,
+        kalman,
+        per_frame,
+        jitter_ratio,
+    };
+    if a.json {
+        println!("{}", serde_json::to_string(&r).context("serialising the report")?);
+        return Ok(());
+    }
+    println!("{} ({}x{}), decode {:.0} fps", r.video, r.width, r.height, r.decode_fps);
+    for m in [&r.kalman, &r.per_frame] {
+        let j = m
+            .jitter
+            .map_or("n/a".to_string(), |j| format!("{:.3}% IOD over {} triples", j.mean_pct, j.triples));
+        println!(
+            "  {:15} tracked {}/{}  jitter {}  detections {} ({:.2} ms)  losses {}  landmarks {:.3} ms  end-to-end {:.1} fps",
+            m.method, m.tracked, m.frames, j, m.detections, m.detect_ms, m.losses, m.landmark_ms, m.fps_end_to_end
+        );
+    }
+    if let Some(x) = r.jitter_ratio {
+        println!("  jitter kalman / per-frame = {x:.3}");
+    }
+    Ok(())
+}

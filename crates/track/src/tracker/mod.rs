@@ -1,0 +1,613 @@
+//! Face tracking in video (paper §III-D): a Kalman filter in the PCA subspace of the aligned shape
+//! predicts each frame's face, seeds the landmark search there and smooths the output; loss of track is
+//! detected and recovered by face detection.
+//!
+//! State: the [`ShapePca`] coefficients `b_k` of the shape plus its similarity pose (tx, ty in pixels,
+//! log-scale, angle), each with a velocity (constant-velocity model, [`kalman::CvFilter`]). Per frame:
+//! 1. predict the state one frame ahead and rebuild the predicted landmarks;
+//! 2. derive from them the face box in the dlib HOG convention the 68-point ERT was trained with
+//!    ([`crate::detect::adapter::dlib_box_from_landmarks`], fitted on the dlib boxes of
+//!    `tests/fixtures/ert_dlib_reference.json`) — no detection while the track holds;
+//! 3. run the ERT ([`crate::ert::ShapePredictor`]) in that box, project its landmarks into the state
+//!    space ([`ShapePca::project`]) — the measurement;
+//! 4. gate: the shape must be plausible under the model (Mahalanobis distance `Σ b²/λ` and the
+//!    out-of-model residual below their gates) and the box on the image. A large innovation (normalised
+//!    innovation squared above its gate: a fast move the prediction missed) gets one more ERT pass from
+//!    the measured shape's own box and, if that is plausible, re-initialises the filter there;
+//!    an implausible shape, a box off the image or a failed re-try is a **loss of track**, and the same
+//!    frame is searched again by the detector (the largest face, or the `face`-th largest);
+//! 5. update the filter; the output landmarks are the filtered state's shape.
+//!
+//! With `kalman: false` ([`TrackerConfig::per_frame`]) every frame is detected afresh and the ERT runs in
+//! the detector's box, as dlib's usual per-frame pipeline does — the baseline [`jitter`] compares with.
+//!
+//! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
+//! irises, box, confidence}]}`); `irises` stays `null` until an iris stage exists.
+
+pub mod kalman;
+pub mod pca;
+
+use std::time::{Duration, Instant};
+
+use image::{GrayImage, Rgb, RgbImage};
+use serde::{Deserialize, Serialize};
+
+use crate::detect::adapter::dlib_box_from_landmarks;
+use crate::detect::{FaceDetector, FallbackDetector};
+use crate::ert::{grey_like_dlib, ShapePredictor};
+use crate::landmarks::{FaceBox, Point2};
+use crate::shape::Similarity2;
+use crate::video::{Frame, VideoError, VideoReader};
+
+use kalman::CvFilter;
+pub use pca::{Projection, ShapePca, ShapePcaError};
+
+/// Tracker settings. Noise levels are standard deviations per frame; pose translations are in units
+/// of the face scale (the pose's scale: pixels per unit of the model's RMS radius), shape coefficients
+/// in units of the RMS radius.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrackerConfig {
+    /// `true`: Kalman-PCA tracking; `false`: detection and ERT on every frame, no smoothing.
+    pub kalman: bool,
+    /// Which face to follow on (re)detection: 0 = the largest, 1 = the second largest, ...
+    pub face: usize,
+    /// Measurement noise of the translation (fraction of the face scale).
+    pub r_pos: f64,
+    /// Acceleration noise of the translation (fraction of the face scale per frame²).
+    pub q_pos: f64,
+    /// Measurement / acceleration noise of the log-scale.
+    pub r_scale: f64,
+    pub q_scale: f64,
+    /// Measurement / acceleration noise of the in-plane angle (radians).
+    pub r_angle: f64,
+    pub q_angle: f64,
+    /// Measurement noise of each shape coefficient (RMS-radius units; ERT noise is about isotropic per
+    /// point, so the same for every orthonormal mode).
+    pub r_shape: f64,
+    /// Acceleration noise of shape coefficient k, as a fraction of the mode's standard deviation √λ_k.
+    pub q_shape: f64,
+    /// Loss gate on the shape's squared Mahalanobis distance `Σ b²/λ` (about `modes` on average).
+    pub shape_gate: f64,
+    /// Loss gate on the out-of-model residual ([`Projection::residual`], RMS-radius units).
+    pub residual_gate: f64,
+    /// Re-initialisation gate on the normalised innovation squared (per state coordinate, averaged).
+    pub nis_gate: f64,
+    /// Smallest face box side in pixels the track may shrink to.
+    pub min_box: f32,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        TrackerConfig {
+            kalman: true,
+            face: 0,
+            r_pos: 0.02,
+            q_pos: 0.01,
+            r_scale: 0.02,
+            q_scale: 0.005,
+            r_angle: 0.02,
+            q_angle: 0.005,
+            r_shape: 0.04,
+            q_shape: 0.1,
+            shape_gate: 3.0,
+            residual_gate: 0.12,
+            nis_gate: 40.0,
+            min_box: 16.0,
+        }
+    }
+}
+
+impl TrackerConfig {
+    /// Detection + ERT on every frame, no filter (dlib's per-frame pipeline).
+    pub fn per_frame() -> Self {
+        TrackerConfig { kalman: false, ..Self::default() }
+    }
+}
+
+/// One frame of a [`Track`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrackFrame {
+    pub index: usize,
+    /// Presentation time in seconds.
+    pub time: f64,
+    /// The 68 iBUG landmarks (0-based pixels), `null` when no face is tracked in this frame.
+    pub landmarks: Option<Vec<Point2>>,
+    /// Two iris centres `[left, right]` (subject's left first); `null` until an iris stage exists.
+    pub irises: Option<[Point2; 2]>,
+    /// The dlib-convention box the ERT ran in.
+    #[serde(rename = "box")]
+    pub face_box: Option<FaceBox>,
+    /// 1 for a typical face shape and a well-predicted measurement, falling to 0 at the loss gates.
+    pub confidence: f32,
+}
+
+/// A whole tracked video.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Track {
+    pub fps: f64,
+    pub width: u32,
+    pub height: u32,
+    /// e.g. `"ert+kalman-pca"` or `"ert-per-frame"`.
+    pub method: String,
+    /// The landmark and shape models used.
+    pub model: String,
+    pub frames: Vec<TrackFrame>,
+}
+
+impl Track {
+    /// Frames with a face.
+    pub fn tracked_frames(&self) -> usize {
+        self.frames.iter().filter(|f| f.landmarks.is_some()).count()
+    }
+
+    /// Per-frame rows for [`crate::io::format_sequence_csv`].
+    pub fn csv_rows(&self) -> Vec<crate::io::SequenceRow> {
+        self.frames
+            .iter()
+            .map(|f| crate::io::SequenceRow { index: f.index, time_s: f.time, points: f.landmarks.clone() })
+            .collect()
+    }
+}
+
+/// Counters and times accumulated by a [`Tracker`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TrackerStats {
+    pub frames: usize,
+    pub detections: usize,
+    pub detect_time: Duration,
+    pub landmark_calls: usize,
+    pub landmark_time: Duration,
+    /// Times the track was lost (and detection searched again).
+    pub losses: usize,
+    /// Times a large innovation re-initialised the filter without a detection.
+    pub reinits: usize,
+}
+
+const POSE: usize = 4;
+
+/// The filter state: pose coordinates then shape coefficients.
+#[derive(Clone, Debug)]
+struct State {
+    filters: Vec<CvFilter>,
+}
+
+/// Why a measurement was refused.
+enum Reject {
+    Implausible,
+    Innovation,
+}
+
+/// The Kalman-PCA face tracker (see the module doc).
+pub struct Tracker {
+    pub config: TrackerConfig,
+    pca: ShapePca,
+    ert: ShapePredictor,
+    detector: Box<dyn FaceDetector>,
+    state: Option<State>,
+    pub stats: TrackerStats,
+    model_name: String,
+}
+
+fn pose_coords(p: &Similarity2) -> [f64; 4] {
+    [p.tx, p.ty, p.scale().ln(), p.angle()]
+}
+
+fn pose_from(c: &[f64]) -> Similarity2 {
+    let s = c[2].exp();
+    Similarity2 { a: s * c[3].cos(), b: s * c[3].sin(), tx: c[0], ty: c[1] }
+}
+
+impl Tracker {
+    /// A tracker with the given models and detector.
+    pub fn new(
+        config: TrackerConfig,
+        pca: ShapePca,
+        ert: ShapePredictor,
+        detector: Box<dyn FaceDetector>,
+    ) -> Self {
+        let model_name = format!(
+            "ERT: dlib shape_predictor_68_face_landmarks; shape PCA: {} modes from {}; detector: {}",
+            pca.n_modes(),
+            pca.source,
+            detector.name()
+        );
+        Tracker { config, pca, ert, detector, state: None, stats: TrackerStats::default(), model_name }
+    }
+
+    /// dlib's model from its Debian path, the committed shape PCA and the SeetaFace-then-Haar detector.
+    pub fn with_default_models(config: TrackerConfig) -> Result<Self, String> {
+        let ert = ShapePredictor::load(ShapePredictor::default_path()).map_err(|e| e.to_string())?;
+        let pca = ShapePca::default_model().map_err(|e| e.to_string())?;
+        let det = FallbackDetector::seeta_then_haar()?;
+        Ok(Self::new(config, pca, ert, Box::new(det)))
+    }
+
+    pub fn method(&self) -> &'static str {
+        if self.config.kalman {
+            "ert+kalman-pca"
+        } else {
+            "ert-per-frame"
+        }
+    }
+
+    pub fn model(&self) -> &str {
+        &self.model_name
+    }
+
+    pub fn pca(&self) -> &ShapePca {
+        &self.pca
+    }
+
+    /// Forgets the current track (the next frame starts with detection).
+    pub fn reset(&mut self) {
+        self.state = None;
+    }
+
+    /// Whether a track is currently held.
+    pub fn is_tracking(&self) -> bool {
+        self.state.is_some()
+    }
+
+    fn landmarks(&mut self, grey: &GrayImage, face: &FaceBox) -> Vec<Point2> {
+        let t = Instant::now();
+        let l = self.ert.predict(grey, face);
+        self.stats.landmark_time += t.elapsed();
+        self.stats.landmark_calls += 1;
+        l.points
+    }
+
+    fn detect(&mut self, rgb: &RgbImage) -> Option<FaceBox> {
+        let t = Instant::now();
+        let grey = crate::detect::to_grey(rgb);
+        let faces = self.detector.detect(&grey);
+        self.stats.detect_time += t.elapsed();
+        self.stats.detections += 1;
+        let adapter = self.detector.dlib_adapter();
+        faces.get(self.config.face).map(|d| adapter.apply(&d.face))
+    }
+
+    fn box_ok(&self, b: &FaceBox, w: u32, h: u32) -> bool {
+        let [cx, cy] = b.centre();
+        b.width.is_finite()
+            && b.height.is_finite()
+            && b.width.min(b.height) >= self.config.min_box
+            && b.width.max(b.height) <= 3.0 * w.max(h) as f32
+            && (0.0..w as f32).contains(&cx)
+            && (0.0..h as f32).contains(&cy)
+    }
+
+    /// The dlib-convention box of the model's mean shape placed by `pose`: the ERT's search box. Using
+    /// the mean shape (not the current shape) keeps the box from creeping with the shape's own errors
+    /// (a feedback loop that made the box grow on carphone's head turn).
+    fn pose_box(&self, pose: &Similarity2) -> Option<FaceBox> {
+        let zeros = vec![0.0; self.pca.n_modes()];
+        dlib_box_from_landmarks(&self.pca.reconstruct(pose, &zeros))
+    }
+
+    /// Confidence from the shape plausibility (1 at the mean shape, 0 at the gate).
+    fn shape_confidence(&self, p: &Projection) -> f32 {
+        let m = self.pca.mahalanobis2(&p.b) / self.pca.n_modes() as f64;
+        (1.0 - m / self.config.shape_gate).clamp(0.0, 1.0) as f32
+    }
+
+    fn plausible(&self, p: &Projection) -> bool {
+        let m = self.pca.mahalanobis2(&p.b) / self.pca.n_modes() as f64;
+        m <= self.config.shape_gate && p.residual <= self.config.residual_gate && p.pose.scale().is_finite()
+    }
+
+    /// Per-coordinate (measurement variance, acceleration sd) at face scale `s` (pixels per radius).
+    fn noise(&self, s: f64) -> Vec<(f64, f64)> {
+        let c = &self.config;
+        let mut v = vec![
+            ((c.r_pos * s).powi(2), c.q_pos * s),
+            ((c.r_pos * s).powi(2), c.q_pos * s),
+            (c.r_scale.powi(2), c.q_scale),
+            (c.r_angle.powi(2), c.q_angle),
+        ];
+        v.extend(self.pca.eigenvalues.iter().map(|l| (c.r_shape.powi(2), c.q_shape * l.sqrt())));
+        v
+    }
+
+    fn measurement(p: &Projection) -> Vec<f64> {
+        let mut z = pose_coords(&p.pose).to_vec();
+        z.extend_from_slice(&p.b);
+        z
+    }
+
+    fn start(&mut self, p: &Projection) {
+        let noise = self.noise(p.pose.scale());
+        let z = Self::measurement(p);
+        let filters =
+            z.iter().zip(&noise).map(|(&x, &(r2, q))| CvFilter::new(x, r2, (4.0 * q).powi(2) + r2)).collect();
+        self.state = Some(State { filters });
+    }
+
+    fn state_shape(&self) -> Option<Vec<Point2>> {
+        let st = self.state.as_ref()?;
+        let x: Vec<f64> = st.filters.iter().map(|f| f.x).collect();
+        Some(self.pca.reconstruct(&pose_from(&x[..POSE]), &x[POSE..]))
+    }
+
+    /// Update with measurement `p`; refuses implausible shapes and (unless `force`) large innovations.
+    fn update(&mut self, p: &Projection, force: bool) -> Result<f32, Reject> {
+        if !self.plausible(p) {
+            return Err(Reject::Implausible);
+        }
+        let noise = self.noise(p.pose.scale());
+        let mut z = Self::measurement(p);
+        let st = self.state.as_mut().expect("update only while tracking");
+        // Unwrap the angle next to the filter's.
+        let a = st.filters[3].x;
+        z[3] = a + (z[3] - a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let nis: f64 = st
+            .filters
+            .iter()
+            .zip(&z)
+            .zip(&noise)
+            .map(|((f, &zi), &(r2, _))| {
+                let (nu, s) = f.innovation(zi, r2);
+                nu * nu / s
+            })
+            .sum::<f64>()
+            / z.len() as f64;
+        if !force && nis > self.config.nis_gate {
+            return Err(Reject::Innovation);
+        }
+        for ((f, &zi), &(r2, _)) in st.filters.iter_mut().zip(&z).zip(&noise) {
+            f.update(zi, r2);
+        }
+        let c_innov = (1.0 - nis / self.config.nis_gate).clamp(0.0, 1.0) as f32;
+        Ok(self.shape_confidence(p).min(c_innov))
+    }
+
+    /// Start a track by detection in this frame; the frame's output.
+    fn acquire(&mut self, rgb: &RgbImage, grey: &GrayImage, out: &mut TrackFrame) {
+        let Some(face) = self.detect(rgb) else {
+            return;
+        };
+        let points = self.landmarks(grey, &face);
+        let Some(p) = self.pca.project(&points) else {
+            return;
+        };
+        if self.config.kalman && !self.plausible(&p) {
+            return;
+        }
+        out.confidence = self.shape_confidence(&p);
+        out.landmarks = Some(points);
+        out.face_box = Some(face);
+        if self.config.kalman {
+            self.start(&p);
+        }
+    }
+
+    /// Tracks one frame.
+    pub fn process(&mut self, rgb: &RgbImage, index: usize, time: f64) -> TrackFrame {
+        self.stats.frames += 1;
+        let mut out =
+            TrackFrame { index, time, landmarks: None, irises: None, face_box: None, confidence: 0.0 };
+        let grey = grey_like_dlib(rgb);
+        let (w, h) = rgb.dimensions();
+        if !self.config.kalman || self.state.is_none() {
+            self.acquire(rgb, &grey, &mut out);
+            return out;
+        }
+        // Predict.
+        let scale = {
+            let st = self.state.as_mut().expect("tracking");
+            let s = st.filters[2].x.exp();
+            let noise: Vec<f64> = {
+                let c = &self.config;
+                let mut v = vec![c.q_pos * s, c.q_pos * s, c.q_scale, c.q_angle];
+                v.extend(self.pca.eigenvalues.iter().map(|l| c.q_shape * l.sqrt()));
+                v
+            };
+            for (f, q) in st.filters.iter_mut().zip(noise) {
+                f.predict(q);
+            }
+            s
+        };
+        let _ = scale;
+        let predicted_pose = self.state.as_ref().map(|st| {
+            let x: Vec<f64> = st.filters[..POSE].iter().map(|f| f.x).collect();
+            pose_from(&x)
+        });
+        let tracked = match predicted_pose.and_then(|p| self.pose_box(&p)).filter(|b| self.box_ok(b, w, h)) {
+            None => None,
+            Some(face) => {
+                let points = self.landmarks(&grey, &face);
+                match self.pca.project(&points) {
+                    None => None,
+                    Some(p) => match self.update(&p, false) {
+                        Ok(c) => Some((c, face)),
+                        Err(Reject::Implausible) => None,
+                        Err(Reject::Innovation) => {
+                            // A move the prediction missed: one more pass from the measured shape's box.
+                            self.pose_box(&p.pose).filter(|b| self.box_ok(b, w, h)).and_then(|face2| {
+                                let points2 = self.landmarks(&grey, &face2);
+                                let p2 = self.pca.project(&points2)?;
+                                self.plausible(&p2).then(|| {
+                                    self.stats.reinits += 1;
+                                    self.start(&p2);
+                                    (self.shape_confidence(&p2) * 0.5, face2)
+                                })
+                            })
+                        }
+                    },
+                }
+            }
+        };
+        match tracked {
+            Some((c, face)) => {
+                out.landmarks = self.state_shape();
+                out.face_box = Some(face);
+                out.confidence = c;
+            }
+            None => {
+                self.stats.losses += 1;
+                self.state = None;
+                self.acquire(rgb, &grey, &mut out);
+            }
+        }
+        out
+    }
+
+    /// Tracks every frame of `reader`; `on_frame` sees each decoded frame and its result (progress,
+    /// overlay). Stops at the first decoding error (returned with the frame number reached).
+    pub fn track_video(
+        &mut self,
+        reader: &mut VideoReader,
+        mut on_frame: impl FnMut(&Frame, &TrackFrame) -> Result<(), String>,
+    ) -> Result<Track, TrackError> {
+        let info = reader.info().clone();
+        let mut frames = Vec::new();
+        for f in reader.by_ref() {
+            let f = f.map_err(|e| TrackError::Video { frame: frames.len(), source: e })?;
+            let t = self.process(&f.image, f.index, f.time_s);
+            on_frame(&f, &t).map_err(|message| TrackError::Output { frame: f.index, message })?;
+            frames.push(t);
+        }
+        Ok(Track {
+            fps: info.fps,
+            width: info.width,
+            height: info.height,
+            method: self.method().to_string(),
+            model: self.model_name.clone(),
+            frames,
+        })
+    }
+}
+
+/// What can stop [`Tracker::track_video`].
+#[derive(Debug, thiserror::Error)]
+pub enum TrackError {
+    #[error("frame {frame}: {source}")]
+    Video {
+        frame: usize,
+        #[source]
+        source: VideoError,
+    },
+    #[error("frame {frame}: {message}")]
+    Output { frame: usize, message: String },
+}
+
+/// Jitter of a landmark track: the mean over frame triples (t−1, t, t+1 all tracked) and the 68 points of
+/// `|p(t+1) − 2 p(t) + p(t−1)|`, in % of the inter-ocular distance (outer eye corners) at t.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Jitter {
+    pub mean_pct: f64,
+    pub triples: usize,
+}
+
+/// [`Jitter`] of `frames`; `None` when no three consecutive frames are tracked.
+pub fn jitter(frames: &[TrackFrame]) -> Option<Jitter> {
+    let mut sum = 0.0;
+    let mut n = 0;
+    for w in frames.windows(3) {
+        let (Some(a), Some(b), Some(c)) = (&w[0].landmarks, &w[1].landmarks, &w[2].landmarks) else {
+            continue;
+        };
+        if w[2].index != w[0].index + 2 || a.len() != 68 || b.len() != 68 || c.len() != 68 {
+            continue;
+        }
+        let iod = ((b[36][0] - b[45][0]) as f64).hypot((b[36][1] - b[45][1]) as f64);
+        if iod <= 1e-6 {
+            continue;
+        }
+        let d: f64 = (0..68)
+            .map(|i| {
+                let dx = c[i][0] as f64 - 2.0 * b[i][0] as f64 + a[i][0] as f64;
+                let dy = c[i][1] as f64 - 2.0 * b[i][1] as f64 + a[i][1] as f64;
+                dx.hypot(dy)
+            })
+            .sum::<f64>()
+            / 68.0;
+        sum += 100.0 * d / iod;
+        n += 1;
+    }
+    (n > 0).then(|| Jitter { mean_pct: sum / n as f64, triples: n })
+}
+
+/// Draws a frame's landmarks (green dots) and box (yellow) onto `image`.
+pub fn draw_overlay(image: &mut RgbImage, frame: &TrackFrame) {
+    let (w, h) = (image.width() as i64, image.height() as i64);
+    let mut put = |x: i64, y: i64, c: Rgb<u8>| {
+        if (0..w).contains(&x) && (0..h).contains(&y) {
+            image.put_pixel(x as u32, y as u32, c);
+        }
+    };
+    if let Some(b) = frame.face_box {
+        let yellow = Rgb([255, 220, 0]);
+        let (l, t) = (b.left.round() as i64, b.top.round() as i64);
+        let (r, bt) = ((b.left + b.width).round() as i64, (b.top + b.height).round() as i64);
+        if r - l < 100_000 && bt - t < 100_000 {
+            for x in l..=r {
+                put(x, t, yellow);
+                put(x, bt, yellow);
+            }
+            for y in t..=bt {
+                put(l, y, yellow);
+                put(r, y, yellow);
+            }
+        }
+    }
+    if let Some(pts) = &frame.landmarks {
+        let green = Rgb([0, 255, 0]);
+        let rad = if w.min(h) >= 400 { 1 } else { 0 };
+        for p in pts {
+            if !(p[0].is_finite() && p[1].is_finite()) {
+                continue;
+            }
+            let (x, y) = (p[0].round() as i64, p[1].round() as i64);
+            for dy in -rad..=rad {
+                for dx in -rad..=rad {
+                    put(x + dx, y + dy, green);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(index: usize, dx: f32) -> TrackFrame {
+        let mut pts = vec![[0.0f32, 0.0]; 68];
+        pts[45] = [10.0, 0.0];
+        for p in pts.iter_mut() {
+            p[0] += dx;
+        }
+        TrackFrame {
+            index,
+            time: index as f64,
+            landmarks: Some(pts),
+            irises: None,
+            face_box: None,
+            confidence: 1.0,
+        }
+    }
+
+    #[test]
+    fn jitter_is_zero_for_uniform_motion_and_counts_a_zigzag() {
+        let straight: Vec<_> = (0..5).map(|i| frame(i, i as f32 * 3.0)).collect();
+        let j = jitter(&straight).unwrap();
+        assert_eq!(j.triples, 3);
+        assert!(j.mean_pct.abs() < 1e-9);
+        // Zig-zag of ±0.5 px: second difference 2 px = 20% of the 10-px eye distance.
+        let zig: Vec<_> = (0..5).map(|i| frame(i, if i % 2 == 0 { 0.5 } else { -0.5 })).collect();
+        assert!((jitter(&zig).unwrap().mean_pct - 20.0).abs() < 1e-4);
+        let mut gap = zig.clone();
+        gap[2].landmarks = None;
+        assert!(jitter(&gap).is_none());
+    }
+
+    #[test]
+    fn overlay_draws_inside_and_ignores_outside() {
+        let mut img = RgbImage::new(20, 20);
+        let mut f = frame(0, 2.0);
+        f.face_box = Some(FaceBox { left: -5.0, top: 1.0, width: 1e9, height: 8.0 });
+        f.landmarks.as_mut().unwrap()[1] = [f32::NAN, 3.0];
+        draw_overlay(&mut img, &f);
+        assert_eq!(img.get_pixel(2, 0), &Rgb([0, 255, 0]));
+    }
+}
