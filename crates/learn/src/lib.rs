@@ -5,6 +5,7 @@
 //! trained by Levenberg–Marquardt, scores 2-D features against each state ([`mlp`]); Viterbi combines
 //! both over a whole sequence.
 
+pub mod dataset;
 pub mod features;
 pub mod hmm;
 pub mod isodata;

@@ -1,0 +1,234 @@
+//! Training pairs (Φ, Ψ) with exact ground truth (issue 6): synthetic performances ([`crate::synth`])
+//! drive a real face mesh through the FAP engine of `animate`; the 68 iBUG landmarks and the two
+//! pupils are read off the deformed mesh, seen by a random pinhole camera (focal length, distance,
+//! viewpoint up to ±30° yaw/pitch), projected, and disturbed by Gaussian landmark noise. Φ comes from
+//! [`crate::features`] against the subject's neutral (zero-FAP) projection; Ψ is the performance's
+//! 51 paper FAPs.
+//!
+//! Subjects: the ARKit-topology neutral face (its 68 landmarks are mesh vertices, so they follow the
+//! deformation exactly), with per-subject shape variation by anisotropic scaling.
+
+use std::path::Path;
+
+use animate::{FaceModel, FapEngine};
+use fba::{fp, FapSequence};
+use nalgebra::DMatrix;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+use track::{Irises, Landmarks68, Point2};
+
+use crate::features::{frame_points, NeutralShape};
+use crate::mapper::TrainingSequence;
+
+/// A face to animate with the 68 landmark vertices on its mesh.
+pub struct Subject {
+    pub model: FaceModel,
+    pub engine: FapEngine,
+    pub landmark_vertices: Vec<u32>,
+}
+
+impl Subject {
+    /// The ARKit neutral face from `data` (the shared data folder).
+    pub fn arkit(data: &Path) -> Result<Subject, String> {
+        let model = FaceModel::arkit(data).map_err(|e| e.to_string())?;
+        let lpath = data.join("models3d/arkit/ARKit_landmarks.txt");
+        let text = std::fs::read_to_string(&lpath).map_err(|e| format!("{}: {e}", lpath.display()))?;
+        let idx: Vec<u32> = text.split_whitespace().filter_map(|s| s.parse().ok()).collect();
+        if idx.len() != 68 || idx.iter().any(|&i| i as usize >= model.skin_vertices) {
+            return Err(format!("{}: expected 68 vertex indices of the mesh", lpath.display()));
+        }
+        let engine = FapEngine::new(&model);
+        Ok(Subject { model, engine, landmark_vertices: idx })
+    }
+
+    /// 68 landmarks and the two pupils (3-D, model frame) of every frame of a performance.
+    pub fn points3d(&self, seq: &FapSequence) -> Vec<Vec<[f32; 3]>> {
+        let pupils = [fp(3, 5), fp(3, 6)].map(|p| self.model.binding.points.get(&p).cloned());
+        let mut buf = Vec::new();
+        seq.frames
+            .iter()
+            .map(|f| {
+                self.engine.deform(f, &mut buf);
+                let mut pts: Vec<[f32; 3]> =
+                    self.landmark_vertices.iter().map(|&i| buf[i as usize]).collect();
+                for p in &pupils {
+                    pts.push(p.as_ref().map(|b| b.position(&self.model.mesh, &buf)).unwrap_or([0.0; 3]));
+                }
+                pts
+            })
+            .collect()
+    }
+}
+
+/// A random view of a subject.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct View {
+    pub focal_px: f32,
+    /// Target inter-ocular distance in pixels (sets the distance to the face).
+    pub eye_distance_px: f32,
+    pub yaw_deg: f32,
+    pub pitch_deg: f32,
+    /// Per-axis scale of the subject's shape.
+    pub shape_scale: [f32; 3],
+    pub noise_px: f32,
+}
+
+impl View {
+    pub fn random(rng: &mut StdRng, max_angle_deg: f32, noise_px: f32) -> View {
+        View {
+            focal_px: rng.random_range(500.0..1500.0),
+            eye_distance_px: rng.random_range(60.0..140.0),
+            yaw_deg: rng.random_range(-max_angle_deg..=max_angle_deg),
+            pitch_deg: rng.random_range(-max_angle_deg..=max_angle_deg) * 0.6,
+            shape_scale: [rng.random_range(0.9..1.1), rng.random_range(0.9..1.1), rng.random_range(0.9..1.1)],
+            noise_px,
+        }
+    }
+}
+
+fn gauss(rng: &mut StdRng) -> f32 {
+    // Box–Muller.
+    let u1: f32 = rng.random_range(1e-7..1.0);
+    let u2: f32 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
+}
+
+/// Project 3-D model-frame points through `view`: image x = subject's left, image y down.
+pub fn project(
+    points: &[[f32; 3]],
+    view: &View,
+    eye_distance_model: f32,
+    rng: Option<&mut StdRng>,
+) -> Vec<Point2> {
+    let (sy, cy) = view.yaw_deg.to_radians().sin_cos();
+    let (sp, cp) = view.pitch_deg.to_radians().sin_cos();
+    let depth = view.focal_px * eye_distance_model / view.eye_distance_px;
+    let mut out: Vec<Point2> = points
+        .iter()
+        .map(|p| {
+            let p = [p[0] * view.shape_scale[0], p[1] * view.shape_scale[1], p[2] * view.shape_scale[2]];
+            let x = cy * p[0] + sy * p[2];
+            let z = -sy * p[0] + cy * p[2];
+            let y = cp * p[1] - sp * z;
+            let z = sp * p[1] + cp * z;
+            let d = depth - z;
+            [320.0 + view.focal_px * x / d, 240.0 - view.focal_px * y / d]
+        })
+        .collect();
+    if let Some(rng) = rng {
+        for p in out.iter_mut() {
+            p[0] += view.noise_px * gauss(rng);
+            p[1] += view.noise_px * gauss(rng);
+        }
+    }
+    out
+}
+
+fn to_landmarks(pts: &[Point2]) -> (Landmarks68, Irises) {
+    (Landmarks68 { points: pts[..68].to_vec() }, Irises { left: pts[68], right: pts[69] })
+}
+
+/// Φ and Ψ for one performance of one subject under one view.
+pub fn make_sequence(
+    subject: &Subject,
+    perf: &FapSequence,
+    view: &View,
+    seed: u64,
+) -> Option<TrainingSequence> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let pts3 = subject.points3d(perf);
+    let neutral3 = subject.points3d(&FapSequence {
+        name: "neutral".into(),
+        fps: perf.fps,
+        frames: vec![Default::default()],
+    });
+    let n3 = &neutral3[0];
+    let eye = ((n3[36][0] - n3[45][0]).powi(2) + (n3[36][1] - n3[45][1]).powi(2)).sqrt();
+    let (nl, ni) = to_landmarks(&project(n3, view, eye, None));
+    let neutral = NeutralShape::new(frame_points(&nl, Some(&ni))?)?;
+    let faps: Vec<u8> = fba::fap::paper_faps().map(|d| d.number).collect();
+    let mut phi = DMatrix::zeros(perf.frames.len(), crate::features::PHI_LEN);
+    let mut psi = DMatrix::zeros(perf.frames.len(), faps.len());
+    for (t, (p3, frame)) in pts3.iter().zip(&perf.frames).enumerate() {
+        let (l, i) = to_landmarks(&project(p3, view, eye, Some(&mut rng)));
+        let v = neutral.phi(&frame_points(&l, Some(&i))?)?;
+        for (c, x) in v.into_iter().enumerate() {
+            phi[(t, c)] = x;
+        }
+        for (c, &n) in faps.iter().enumerate() {
+            psi[(t, c)] = frame.get(n).unwrap_or(0.0) as f64;
+        }
+    }
+    Some(TrainingSequence { phi, psi })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mapper::{rms_per_column, Mapper, MapperConfig};
+    use crate::synth::{generate, PerformanceSpec};
+
+    fn data() -> std::path::PathBuf {
+        std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
+    }
+
+    #[test]
+    fn neutral_frames_give_zero_features_and_faps_move_them() {
+        let s = Subject::arkit(&data()).unwrap();
+        let mut perf = FapSequence::new("t", 25.0);
+        perf.frames.push(Default::default());
+        let mut open = fba::FapFrame::default();
+        open.set(3, 600.0);
+        perf.frames.push(open);
+        let view = View {
+            focal_px: 1000.0,
+            eye_distance_px: 100.0,
+            yaw_deg: 0.0,
+            pitch_deg: 0.0,
+            shape_scale: [1.0; 3],
+            noise_px: 0.0,
+        };
+        let seq = make_sequence(&s, &perf, &view, 1).unwrap();
+        assert!(seq.phi.row(0).iter().all(|v| v.abs() < 1e-5), "neutral → Φ = 0");
+        // Jaw open moves the chin (landmark 8) down in the image: +y in Φ.
+        assert!(seq.phi[(1, 2 * 8 + 1)] > 0.05, "{}", seq.phi[(1, 17)]);
+        assert_eq!(seq.psi[(1, 0)], 600.0);
+    }
+
+    #[test]
+    #[ignore = "trains the full mapper (~1 min); run with --ignored --nocapture for the figures"]
+    fn mapper_on_synthetic_faces_reports_error_per_method() {
+        let s = Subject::arkit(&data()).unwrap();
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut seqs = vec![];
+        for k in 0..14 {
+            let perf = generate(&PerformanceSpec { seconds: 12.0, seed: 100 + k, ..Default::default() });
+            let view = View::random(&mut rng, 20.0, 1.0);
+            seqs.push(make_sequence(&s, &perf, &view, k).unwrap());
+        }
+        let test = seqs.split_off(11);
+        let (m, rep) = Mapper::train(&seqs, &MapperConfig::default()).unwrap();
+        println!(
+            "states {} error_square {:.4} perplexity {:.3}",
+            rep.states, rep.error_square, rep.perplexity_train
+        );
+        let mut totals = [0.0; 4];
+        for t in &test {
+            let d = m.decode(&t.phi);
+            totals[0] += rms_per_column(&d.hybrid, &t.psi).mean();
+            totals[1] += rms_per_column(&d.paper, &t.psi).mean();
+            totals[2] += rms_per_column(&m.predict_ridge(&t.phi), &t.psi).mean();
+            totals[3] += rms_per_column(&m.predict_frame_mlp(&t.phi), &t.psi).mean();
+        }
+        let n = test.len() as f64;
+        println!(
+            "RMS FAP error (FAPU/AU mixed): hybrid {:.1} paper {:.1} ridge {:.1} frame-MLP {:.1}",
+            totals[0] / n,
+            totals[1] / n,
+            totals[2] / n,
+            totals[3] / n
+        );
+        assert!(totals[0] < totals[1]);
+    }
+}
