@@ -8,4 +8,6 @@ mkdir -p out
 ./target/release/mpeg4face fap info samples/xface-joy.fap
 ./target/release/mpeg4face fap plot samples/xface-joy.fap -o out/joy-curves.png
 ./target/release/mpeg4face fap convert samples/xface-joy.fap -o out/joy.csv
-echo "look at out/joy-curves.png (FAP curves) and out/joy.csv (open it in a spreadsheet)"
+# The generic face (MediaPipe canonical mesh) is read from ../shared/data/models3d.
+./target/release/mpeg4face animate samples/xface-joy.fap --model canonical -o out/joy.mp4 --glb out/joy.glb
+echo "look at out/joy-curves.png (FAP curves), out/joy.csv (a spreadsheet), out/joy.mp4 (the animation), out/joy.glb (glTF)"

@@ -19,3 +19,9 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 command -v cargo >/dev/null || { echo "cargo not found: install Rust (rustup) first" >&2; exit 1; }
+# The Khronos glTF validator (npm, pure JS) checks every GLB the tests write; optional outside CI.
+root="$(cd "$(dirname "$0")/.." && pwd)"
+if command -v npm >/dev/null && [ ! -d "$root/.tools/node/node_modules/gltf-validator" ]; then
+  npm install --silent --no-audit --no-fund --prefix "$root/.tools/node" gltf-validator@2.0.0-dev.3.10 >/dev/null 2>&1 \
+    || echo "note: npm could not install gltf-validator; glTF files will be checked structurally only"
+fi

@@ -3,4 +3,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
+export NODE_PATH="$PWD/.tools/node/node_modules${NODE_PATH:+:$NODE_PATH}"
 cargo test --workspace

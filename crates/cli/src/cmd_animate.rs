@@ -68,7 +68,7 @@ pub fn run(args: &AnimateArgs) -> anyhow::Result<()> {
     if args.output.is_none() && args.glb.is_none() && args.stills.is_none() && args.arkit_csv.is_none() {
         return Err(user("nothing to write: give -o VIDEO, --glb FILE, --stills DIR or --arkit-csv FILE"));
     }
-    if args.size < 16 || args.size > 4096 || args.size % 2 != 0 {
+    if args.size < 16 || args.size > 4096 || !args.size.is_multiple_of(2) {
         return Err(user(format!("--size {} must be an even number in 16..=4096", args.size)));
     }
     let (seq, _) = fba::seqio::read_any(&args.input, fba::ReadOptions { lenient: true }).map_err(user)?;

@@ -4,6 +4,8 @@
 //! (the message names the input and what was wrong), 2 an internal error.
 
 mod cmd_animate;
+mod cmd_eval;
+mod cmd_extract;
 mod cmd_fap;
 mod cmd_track;
 mod exit;
@@ -39,8 +41,14 @@ enum Command {
     Animate(cmd_animate::AnimateArgs),
     /// Render one expression or viseme of a 3-D face as PNG.
     Pose(cmd_animate::PoseArgs),
+    /// FAPs from a 2-D landmark track with a calibrated camera (one view, or --stereo).
+    Extract(cmd_extract::ExtractArgs),
+    /// 3-D landmarks of the face from two frames with different head poses (two-view geometry).
+    Sfm(cmd_extract::SfmArgs),
     /// 68 landmarks per frame of a video by the Kalman-PCA tracker: track JSON, CSV, overlay MP4.
     Track(cmd_track::TrackArgs),
+    /// Score automatic landmarks (detect + ERT) against .pts annotations: NME, failures, CED plot.
+    EvalLandmarks(cmd_eval::EvalArgs),
     /// Learn the tracker's shape PCA model from a folder of 68-point .pts annotations.
     TrainShapePca(cmd_track::TrainShapePcaArgs),
 }
@@ -50,7 +58,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Fap(c) => cmd_fap::run(c),
         Command::Animate(a) => cmd_animate::run(&a),
         Command::Pose(a) => cmd_animate::run_pose(&a),
+        Command::Extract(a) => cmd_extract::run(&a),
+        Command::Sfm(a) => cmd_extract::run_sfm(&a),
         Command::Track(a) => cmd_track::run(&a),
+        Command::EvalLandmarks(a) => cmd_eval::run(&a),
         Command::TrainShapePca(a) => cmd_track::run_train(&a),
     }
 }

@@ -113,3 +113,41 @@ pub fn fap_curves(
     fba::write_atomic(out, &png)?;
     Ok(())
 }
+
+/// The cumulative error distribution of a landmark evaluation (NME68 up to 10%).
+pub fn ced(report: &track::metrics::LandmarkReport, out: &Path) -> anyhow::Result<()> {
+    register_font();
+    let (w, h) = (800u32, 560u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("CED — {} images, NME68 mean {:.2}%", report.images, report.nme68_mean_pct),
+                ("sans-serif", 20),
+            )
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0f64..10.0, 0f64..1.0)?;
+        chart
+            .configure_mesh()
+            .x_desc("NME68 (% of outer-eye-corner distance)")
+            .y_desc("fraction of images")
+            .label_style(("sans-serif", 13))
+            .draw()?;
+        let pts: Vec<(f64, f64)> = report.ced(0.10, 200).into_iter().map(|(x, y)| (100.0 * x, y)).collect();
+        chart
+            .draw_series(LineSeries::new(pts, BLUE.stroke_width(2)))?
+            .label(format!("{} ({})", report.method, report.detector))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLUE.stroke_width(2)));
+        chart.configure_series_labels().label_font(("sans-serif", 13)).border_style(BLACK).draw()?;
+        root.present()?;
+    }
+    let img = image::RgbImage::from_raw(w, h, buf).context("plot buffer has the wrong size")?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+    fba::write_atomic(out, &png)?;
+    Ok(())
+}

@@ -4,6 +4,7 @@ pub mod detect;
 pub mod ert;
 pub mod io;
 pub mod landmarks;
+pub mod metrics;
 pub mod shape;
 pub mod tracker;
 pub mod video;

@@ -1,0 +1,100 @@
+//! `mpeg4face eval-landmarks DIR`: the whole automatic pipeline (detect → box adapter → ERT) on every
+//! image with a `.pts` annotation, scored against the human landmarks (NME68/51, failure rate, mean
+//! pixel error, the paper's E), with the cumulative error distribution drawn as a PNG.
+
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use track::detect::FallbackDetector;
+use track::ert::ShapePredictor;
+use track::metrics::{evaluate_folder, BoxSource};
+
+use crate::exit::user;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Method {
+    /// dlib's 68-point ERT model (Kazemi & Sullivan 2014), our exact reimplementation.
+    Ert,
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// A folder of images, each with a 68-point iBUG `.pts` file of the same name.
+    pub dir: PathBuf,
+    /// Landmark method.
+    #[arg(long, value_enum, default_value = "ert")]
+    pub method: Method,
+    /// Give the ERT the detector's raw box instead of the box mapped to dlib's convention.
+    #[arg(long)]
+    pub raw_box: bool,
+    /// Evaluate only the first N images (sorted by name).
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// dlib's model file (Debian libdlib-data).
+    #[arg(long, default_value_os_t = ShapePredictor::default_path())]
+    pub model: PathBuf,
+    /// Write the cumulative error distribution (CED) curve to this PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
+    let predictor = ShapePredictor::load(&args.model).map_err(user)?;
+    FallbackDetector::seeta_then_haar().map_err(user)?;
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {eta}").expect("valid template"),
+    );
+    bar.set_message("detect + landmarks");
+    let n = std::fs::read_dir(&args.dir)
+        .map_err(|e| user(format!("{}: {e}", args.dir.display())))?
+        .filter(|e| e.as_ref().is_ok_and(|e| e.path().extension().is_some_and(|x| x == "pts")))
+        .count();
+    bar.set_length(args.limit.map_or(n as u64, |l| l.min(n) as u64));
+    let source = if args.raw_box { BoxSource::DetectorRaw } else { BoxSource::Detector };
+    let report = evaluate_folder(
+        &args.dir,
+        &predictor,
+        || FallbackDetector::seeta_then_haar().expect("checked above"),
+        source,
+        args.limit,
+        || bar.inc(1),
+    )
+    .map_err(user)?;
+    bar.finish_and_clear();
+    if let Some(p) = &args.plot {
+        crate::plot::ced(&report, p)?;
+    }
+    if args.json {
+        let mut v = serde_json::to_value(&report)?;
+        if let Some(o) = v.as_object_mut() {
+            o.remove("nme68_sorted");
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "{} — {} images, method {:?}, detector {}",
+        report.folder, report.images, args.method, report.detector
+    );
+    println!(
+        "  detected        {} ({:.2}%)",
+        report.detected,
+        100.0 * report.detected as f64 / report.images.max(1) as f64
+    );
+    println!("  NME68 mean      {:.3}%   median {:.3}%", report.nme68_mean_pct, report.nme68_median_pct);
+    println!("  NME51 mean      {:.3}%", report.nme51_mean_pct);
+    println!("  failures >8%    {:.2}%", 100.0 * report.failure_rate_8pct);
+    println!(
+        "  mean error      {:.2} px (E, eq. 1), inter-ocular {:.1} px",
+        report.e_px, report.mean_inter_ocular_px
+    );
+    if let Some(p) = &args.plot {
+        println!("  CED curve       {}", p.display());
+    }
+    Ok(())
+}
