@@ -37,6 +37,7 @@
 pub mod adapter;
 pub mod eval;
 pub mod haar;
+pub mod hog;
 pub mod seeta;
 
 use image::GrayImage;
