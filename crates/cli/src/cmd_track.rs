@@ -93,6 +93,12 @@ pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
         return report(a);
     }
     let output = a.output.as_ref().context("--output is required")?;
+    for p in [Some(output), a.overlay.as_ref()].into_iter().flatten() {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if !dir.is_dir() {
+            return Err(user(format!("{}: folder {} does not exist", p.display(), dir.display())));
+        }
+    }
     let mut reader = open(&a.video)?;
     let mut tracker = new_tracker(!a.no_kalman, a.face)?;
     let info = reader.info().clone();

@@ -21,6 +21,15 @@
 //! With `kalman: false` ([`TrackerConfig::per_frame`]) every frame is detected afresh and the ERT runs in
 //! the detector's box, as dlib's usual per-frame pipeline does — the baseline [`jitter`] compares with.
 //!
+//! Measured (`mpeg4face track VIDEO --jitter-report`, release build, 2-core machine shared with other
+//! jobs; jitter in % of the outer-eye-corner distance, Kalman / per-frame detection + ERT):
+//! carphone.mp4 (176×144, 120 frames) 2.25 / 6.06 (ratio 0.37), every frame tracked, one detection,
+//! no loss, 272 fps end to end vs 86 fps per-frame; on the LivePortrait clips the ratio is 0.35–0.55 on
+//! d0, d3, d10, d13, d14, d18, d19, d20, 0.89 on d11 and 0.92 on d12 (fast motion; 4 losses, all
+//! recovered in the same frame). The Kalman output stays within 3.9% IOD (mean) of per-frame ERT on
+//! carphone (test `holds_the_face_on_carphone_and_is_steadier_than_per_frame`). Noise levels were
+//! chosen by the sweep `cargo test -p track --release --test tracker -- --ignored sweep --nocapture`.
+//!
 //! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
 //! irises, box, confidence}]}`); `irises` stays `null` until an iris stage exists.
 
