@@ -33,6 +33,15 @@ fn register_font() {
     });
 }
 
+/// Encode an RGB buffer as PNG and write it atomically.
+fn save_png(buf: Vec<u8>, (w, h): (u32, u32), out: &Path) -> anyhow::Result<()> {
+    let img = image::RgbImage::from_raw(w, h, buf).context("plot buffer has the wrong size")?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+    fba::write_atomic(out, &png)?;
+    Ok(())
+}
+
 /// Draw `faps` of `seq` to `out` (PNG, written atomically).
 pub fn fap_curves(
     seq: &FapSequence,
@@ -107,11 +116,7 @@ pub fn fap_curves(
         }
         root.present()?;
     }
-    let img = image::RgbImage::from_raw(w, h, buf).context("plot buffer has the wrong size")?;
-    let mut png = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
-    fba::write_atomic(out, &png)?;
-    Ok(())
+    save_png(buf, (w, h), out)
 }
 
 /// The cumulative error distribution of a landmark evaluation (NME68 up to 10%).
@@ -145,9 +150,5 @@ pub fn ced(report: &track::metrics::LandmarkReport, out: &Path) -> anyhow::Resul
         chart.configure_series_labels().label_font(("sans-serif", 13)).border_style(BLACK).draw()?;
         root.present()?;
     }
-    let img = image::RgbImage::from_raw(w, h, buf).context("plot buffer has the wrong size")?;
-    let mut png = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
-    fba::write_atomic(out, &png)?;
-    Ok(())
+    save_png(buf, (w, h), out)
 }

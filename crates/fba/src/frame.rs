@@ -124,24 +124,13 @@ impl FapFrame {
     /// (left/right pairs), and an inner-lip FAP sent without its outer counterpart (or the reverse)
     /// is copied across. Values already present are never overwritten.
     pub fn interpolate(&mut self) {
-        for &(l, r) in LEFT_RIGHT_PAIRS.iter() {
-            match (self.get(l), self.get(r)) {
+        for &(a, b) in LEFT_RIGHT_PAIRS.iter().chain(INNER_OUTER_PAIRS.iter()) {
+            match (self.get(a), self.get(b)) {
                 (Some(v), None) => {
-                    self.set(r, v);
+                    self.set(b, v);
                 }
                 (None, Some(v)) => {
-                    self.set(l, v);
-                }
-                _ => {}
-            }
-        }
-        for &(i, o) in INNER_OUTER_PAIRS.iter() {
-            match (self.get(i), self.get(o)) {
-                (Some(v), None) => {
-                    self.set(o, v);
-                }
-                (None, Some(v)) => {
-                    self.set(i, v);
+                    self.set(a, v);
                 }
                 _ => {}
             }

@@ -385,17 +385,10 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
         .map_err(|e| ReconError::Io { path: path.display().to_string(), reason: e.to_string() })
 }
 
-/// Write `bytes` to a temp file beside `path`, then rename it over `path`.
+/// Write `bytes` atomically (temp file beside `path`, then rename), through `fba::write_atomic`.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |e: std::io::Error| ReconError::Io { path: path.display().to_string(), reason: e.to_string() };
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().ok_or_else(|| io(std::io::Error::other("no file name")))?;
-    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
-    })
+    fba::write_atomic(path, bytes)
+        .map_err(|e| ReconError::Io { path: path.display().to_string(), reason: e.to_string() })
 }
 
 #[cfg(test)]

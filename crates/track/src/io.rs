@@ -17,7 +17,6 @@
 //! half-written file.
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::landmarks::{Landmarks68, Point2};
@@ -132,18 +131,14 @@ pub fn write_points(path: &Path, points: &[Point2]) -> Result<(), LandmarkIoErro
     write_atomic(path, text.as_bytes())
 }
 
-/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`.
+/// Writes `bytes` to a temporary file beside `path`, then renames it over `path` (`fba::write_atomic`).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LandmarkIoError> {
-    let io_err = |source| LandmarkIoError::Io { path: path.to_path_buf(), source };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io_err)?;
-    tmp.write_all(bytes).map_err(io_err)?;
-    tmp.flush().map_err(io_err)?;
-    tmp.persist(path).map_err(|e| io_err(e.error))?;
-    Ok(())
+    fba::write_atomic(path, bytes).map_err(|e| match e {
+        fba::FbaError::Io { source, .. } => LandmarkIoError::Io { path: path.to_path_buf(), source },
+        other => {
+            LandmarkIoError::Io { path: path.to_path_buf(), source: std::io::Error::other(other.to_string()) }
+        }
+    })
 }
 
 fn parse_coord(tok: &str, line: usize, what: &str) -> Result<f32, LandmarkIoError> {
