@@ -158,3 +158,27 @@ fn measure_hog_on_full_data() {
         );
     }
 }
+
+/// HOG (dlib's own box convention, so no adapter for the landmark model), then SeetaFace when HOG
+/// finds nothing. `HOG_EVAL_DIR` overrides the annotated folder (e.g. a folder of HOG's misses).
+#[test]
+#[ignore = "full-data measurement, minutes; run with --ignored --nocapture"]
+fn measure_hog_then_seeta() {
+    let dir =
+        std::env::var_os("HOG_EVAL_DIR").map(PathBuf::from).unwrap_or(data().join("landmarks/lfpw-train"));
+    let mut d = track::detect::FallbackDetector {
+        primary: Box::new(HogDetector::new().unwrap()),
+        fallback: Box::new(track::detect::SeetaDetector::new().unwrap()),
+    };
+    let r = detection_rate(&dir, &mut d, MatchRule::default(), None).unwrap();
+    println!(
+        "hog then seeta {}: {}/{} = {:.2}%  other boxes {}  ms mean {:.1}\n  missed {:?}",
+        r.folder,
+        r.found,
+        r.images,
+        100.0 * r.rate,
+        r.other_boxes,
+        r.ms_mean,
+        r.missed
+    );
+}
