@@ -182,3 +182,30 @@ fn measure_hog_then_seeta() {
         r.missed
     );
 }
+
+/// SeetaFace, then HOG when Seeta finds nothing, then Haar when HOG finds nothing either.
+/// `HOG_EVAL_DIR` overrides the annotated folder.
+#[test]
+#[ignore = "full-data measurement, minutes; run with --ignored --nocapture"]
+fn measure_seeta_then_hog_then_haar() {
+    let dir =
+        std::env::var_os("HOG_EVAL_DIR").map(PathBuf::from).unwrap_or(data().join("landmarks/lfpw-train"));
+    let mut d = track::detect::FallbackDetector {
+        primary: Box::new(track::detect::SeetaDetector::new().unwrap()),
+        fallback: Box::new(track::detect::FallbackDetector {
+            primary: Box::new(HogDetector::new().unwrap()),
+            fallback: Box::new(track::detect::HaarDetector::frontal_default().unwrap()),
+        }),
+    };
+    let r = detection_rate(&dir, &mut d, MatchRule::default(), None).unwrap();
+    println!(
+        "seeta then hog then haar {}: {}/{} = {:.2}%  other boxes {}  ms mean {:.1}\n  missed {:?}",
+        r.folder,
+        r.found,
+        r.images,
+        100.0 * r.rate,
+        r.other_boxes,
+        r.ms_mean,
+        r.missed
+    );
+}
