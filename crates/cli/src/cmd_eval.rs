@@ -6,7 +6,8 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use track::detect::FallbackDetector;
+use track::detect::hog::HogDetector;
+use track::detect::{BoxAdapter, Detection, FaceDetector, FallbackDetector, SeetaDetector};
 use track::ert::ShapePredictor;
 use track::metrics::{evaluate_folder, BoxSource};
 
@@ -18,6 +19,46 @@ pub enum Method {
     Ert,
 }
 
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum DetectorChoice {
+    /// dlib's HOG frontal detector (the boxes dlib's ERT model was trained on), pure Rust.
+    Hog,
+    /// dlib's HOG, then SeetaFace where HOG finds nothing.
+    HogSeeta,
+    /// SeetaFace, then OpenCV's Haar cascade where Seeta finds nothing.
+    SeetaHaar,
+    /// SeetaFace alone.
+    Seeta,
+}
+
+/// Any detector behind one type, so each worker thread can build its own.
+struct AnyDetector(Box<dyn FaceDetector>);
+
+impl FaceDetector for AnyDetector {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn detect(&mut self, image: &image::GrayImage) -> Vec<Detection> {
+        self.0.detect(image)
+    }
+    fn dlib_adapter(&self) -> BoxAdapter {
+        self.0.dlib_adapter()
+    }
+}
+
+fn make(choice: DetectorChoice) -> Result<AnyDetector, String> {
+    let hog = || HogDetector::new().map_err(|e| e.to_string());
+    let seeta = || SeetaDetector::new().map_err(|e| e.to_string());
+    Ok(AnyDetector(match choice {
+        DetectorChoice::Hog => Box::new(hog()?),
+        DetectorChoice::HogSeeta => {
+            Box::new(FallbackDetector { primary: Box::new(hog()?), fallback: Box::new(seeta()?) })
+        }
+        DetectorChoice::SeetaHaar => Box::new(FallbackDetector::seeta_then_haar()?),
+        DetectorChoice::Seeta => Box::new(seeta()?),
+    }))
+}
+
 #[derive(Args)]
 pub struct EvalArgs {
     /// A folder of images, each with a 68-point iBUG `.pts` file of the same name.
@@ -25,6 +66,9 @@ pub struct EvalArgs {
     /// Landmark method.
     #[arg(long, value_enum, default_value = "ert")]
     pub method: Method,
+    /// Face detector.
+    #[arg(long, value_enum, default_value = "hog-seeta")]
+    pub detector: DetectorChoice,
     /// Give the ERT the detector's raw box instead of the box mapped to dlib's convention.
     #[arg(long)]
     pub raw_box: bool,
@@ -44,7 +88,7 @@ pub struct EvalArgs {
 
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let predictor = ShapePredictor::load(&args.model).map_err(user)?;
-    FallbackDetector::seeta_then_haar().map_err(user)?;
+    make(args.detector).map_err(user)?;
     let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {eta}").expect("valid template"),
@@ -59,7 +103,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let report = evaluate_folder(
         &args.dir,
         &predictor,
-        || FallbackDetector::seeta_then_haar().expect("checked above"),
+        || make(args.detector).expect("built once above"),
         source,
         args.limit,
         || bar.inc(1),

@@ -11,6 +11,8 @@
 //! - [`seeta::SeetaDetector`]: SeetaFace's funnel-structured cascade (Wu et al., "Funnel-structured
 //!   cascade for multi-view face detection with alignment awareness", 2016) through the pure-Rust
 //!   `rustface` 0.1.7 port; its BSD-2 model (1.2 MB) ships in `models/` and is compiled in.
+//! - [`hog::HogDetector`]: dlib's HOG frontal detector in pure Rust, its filters read from Debian
+//!   `libdlib-dev`'s header; boxes identical to dlib's (the convention the ERT model was trained on).
 //! - [`haar::HaarDetector`]: a pure-Rust evaluator of OpenCV's Haar cascades (Viola–Jones), reading
 //!   Debian `opencv-data`'s XML (frontal face alt2 by default; the eye cascades load the same way).
 //!
@@ -28,6 +30,8 @@
 //! | SeetaFace, threshold 1.5 (default) | 792 (98.39%) | — | 0 |
 //! | Haar frontal alt2 | 760 (94.41%) | 2/4 | 0 |
 //! | SeetaFace 1.5, then Haar when Seeta finds nothing ([`FallbackDetector`]) | 796 (98.88%) | 3/4 | 0 |
+//! | dlib HOG ([`hog::HogDetector`], dlib's default threshold) | 758 (94.16%) | 3/4 | 0 |
+//! | SeetaFace, then HOG, then Haar | 798 (99.13%) | — | 0 (each alone finds none) |
 //!
 //! The issue's target of 99.5% is not reached: the misses are faces cut by the image border, dark or
 //! strongly turned. Time per detection (criterion, `cargo bench -p track --bench detect`, loaded
