@@ -121,26 +121,7 @@ fn fallback_to_haar_recovers_faces_seeta_misses() {
 
 fn print_evaluation(d: &mut dyn FaceDetector) {
     let e = evaluate(&data(), d, None).unwrap();
-    for r in [&e.lfpw_train, &e.menpo] {
-        println!(
-            "{} {}: {}/{} = {:.2}%  other boxes {}  ms mean {:.1} median {:.1}\n  missed {:?}",
-            r.detector,
-            r.folder,
-            r.found,
-            r.images,
-            100.0 * r.rate,
-            r.other_boxes,
-            r.ms_mean,
-            r.ms_median,
-            r.missed
-        );
-    }
-    for r in &e.false_positives {
-        println!(
-            "{} false positives {} from frame {}: {} boxes in {} of {} frames, {:.1} ms/frame",
-            r.detector, r.video, r.first_frame, r.detections, r.frames_with_detections, r.frames, r.ms_mean
-        );
-    }
+    print!("{e}");
     let fit = e.adapter.unwrap();
     println!(
         "adapter -> dlib on {} faces: {:?}\n before {:?}\n after {:?}",

@@ -131,26 +131,7 @@ fn finds_lfpw_faces_and_none_in_the_cartoon() {
 fn measure_hog_on_full_data() {
     let mut d = HogDetector::new().unwrap();
     let e = evaluate(&data(), &mut d, None).unwrap();
-    for r in [&e.lfpw_train, &e.menpo] {
-        println!(
-            "{} {}: {}/{} = {:.2}%  other boxes {}  ms mean {:.1} median {:.1}\n  missed {:?}",
-            r.detector,
-            r.folder,
-            r.found,
-            r.images,
-            100.0 * r.rate,
-            r.other_boxes,
-            r.ms_mean,
-            r.ms_median,
-            r.missed
-        );
-    }
-    for r in &e.false_positives {
-        println!(
-            "{} false positives {} from frame {}: {} boxes in {} of {} frames, {:.1} ms/frame",
-            r.detector, r.video, r.first_frame, r.detections, r.frames_with_detections, r.frames, r.ms_mean
-        );
-    }
+    print!("{e}");
     if let Some(fit) = e.adapter {
         println!(
             "adapter -> dlib on {} faces: {:?}\n before {:?}\n after {:?}",

@@ -350,6 +350,41 @@ pub struct DetectorEvaluation {
     pub adapter: Option<AdapterFit>,
 }
 
+impl std::fmt::Display for DetectorEvaluation {
+    /// Detection rates per folder and false positives per clip, one line each.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for r in [&self.lfpw_train, &self.menpo] {
+            writeln!(
+                f,
+                "{} {}: {}/{} = {:.2}%  other boxes {}  ms mean {:.1} median {:.1}\n  missed {:?}",
+                r.detector,
+                r.folder,
+                r.found,
+                r.images,
+                100.0 * r.rate,
+                r.other_boxes,
+                r.ms_mean,
+                r.ms_median,
+                r.missed
+            )?;
+        }
+        for r in &self.false_positives {
+            writeln!(
+                f,
+                "{} false positives {} from frame {}: {} boxes in {} of {} frames, {:.1} ms/frame",
+                r.detector,
+                r.video,
+                r.first_frame,
+                r.detections,
+                r.frames_with_detections,
+                r.frames,
+                r.ms_mean
+            )?;
+        }
+        Ok(())
+    }
+}
+
 /// Runs [`detection_rate`] on `landmarks/lfpw-train` (at most `limit` images) and `landmarks/menpo`,
 /// [`false_positives`] on [`NO_FACE_CLIPS`], and [`fit_adapter`], with `data` the shared data folder.
 pub fn evaluate(
