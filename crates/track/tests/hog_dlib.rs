@@ -140,28 +140,23 @@ fn measure_hog_on_full_data() {
     }
 }
 
+/// The annotated folder the measurements use: `HOG_EVAL_DIR`, else LFPW train.
+fn eval_dir() -> PathBuf {
+    std::env::var_os("HOG_EVAL_DIR").map(PathBuf::from).unwrap_or(data().join("landmarks/lfpw-train"))
+}
+
 /// HOG (dlib's own box convention, so no adapter for the landmark model), then SeetaFace when HOG
 /// finds nothing. `HOG_EVAL_DIR` overrides the annotated folder (e.g. a folder of HOG's misses).
 #[test]
 #[ignore = "full-data measurement, minutes; run with --ignored --nocapture"]
 fn measure_hog_then_seeta() {
-    let dir =
-        std::env::var_os("HOG_EVAL_DIR").map(PathBuf::from).unwrap_or(data().join("landmarks/lfpw-train"));
+    let dir = eval_dir();
     let mut d = track::detect::FallbackDetector {
         primary: Box::new(HogDetector::new().unwrap()),
         fallback: Box::new(track::detect::SeetaDetector::new().unwrap()),
     };
     let r = detection_rate(&dir, &mut d, MatchRule::default(), None).unwrap();
-    println!(
-        "hog then seeta {}: {}/{} = {:.2}%  other boxes {}  ms mean {:.1}\n  missed {:?}",
-        r.folder,
-        r.found,
-        r.images,
-        100.0 * r.rate,
-        r.other_boxes,
-        r.ms_mean,
-        r.missed
-    );
+    println!("hog then seeta: {r}");
 }
 
 /// SeetaFace, then HOG when Seeta finds nothing, then Haar when HOG finds nothing either.
@@ -169,8 +164,7 @@ fn measure_hog_then_seeta() {
 #[test]
 #[ignore = "full-data measurement, minutes; run with --ignored --nocapture"]
 fn measure_seeta_then_hog_then_haar() {
-    let dir =
-        std::env::var_os("HOG_EVAL_DIR").map(PathBuf::from).unwrap_or(data().join("landmarks/lfpw-train"));
+    let dir = eval_dir();
     let mut d = track::detect::FallbackDetector {
         primary: Box::new(track::detect::SeetaDetector::new().unwrap()),
         fallback: Box::new(track::detect::FallbackDetector {
@@ -179,14 +173,5 @@ fn measure_seeta_then_hog_then_haar() {
         }),
     };
     let r = detection_rate(&dir, &mut d, MatchRule::default(), None).unwrap();
-    println!(
-        "seeta then hog then haar {}: {}/{} = {:.2}%  other boxes {}  ms mean {:.1}\n  missed {:?}",
-        r.folder,
-        r.found,
-        r.images,
-        100.0 * r.rate,
-        r.other_boxes,
-        r.ms_mean,
-        r.missed
-    );
+    println!("seeta then hog then haar: {r}");
 }

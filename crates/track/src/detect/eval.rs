@@ -350,24 +350,30 @@ pub struct DetectorEvaluation {
     pub adapter: Option<AdapterFit>,
 }
 
-impl std::fmt::Display for DetectorEvaluation {
-    /// Detection rates per folder and false positives per clip, one line each.
+impl std::fmt::Display for DetectionReport {
+    /// One folder's detection rate, speed and misses.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        for r in [&self.lfpw_train, &self.menpo] {
-            writeln!(
-                f,
-                "{} {}: {}/{} = {:.2}%  other boxes {}  ms mean {:.1} median {:.1}\n  missed {:?}",
-                r.detector,
-                r.folder,
-                r.found,
-                r.images,
-                100.0 * r.rate,
-                r.other_boxes,
-                r.ms_mean,
-                r.ms_median,
-                r.missed
-            )?;
-        }
+        write!(
+            f,
+            "{} {}: {}/{} = {:.2}%  other boxes {}  ms mean {:.1} median {:.1}\n  missed {:?}",
+            self.detector,
+            self.folder,
+            self.found,
+            self.images,
+            100.0 * self.rate,
+            self.other_boxes,
+            self.ms_mean,
+            self.ms_median,
+            self.missed
+        )
+    }
+}
+
+impl std::fmt::Display for DetectorEvaluation {
+    /// Detection rates per folder and false positives per clip.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "{}", self.lfpw_train)?;
+        writeln!(f, "{}", self.menpo)?;
         for r in &self.false_positives {
             writeln!(
                 f,

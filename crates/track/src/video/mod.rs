@@ -195,6 +195,10 @@ impl VideoReader {
         Ok(VideoReader { info, source, warnings: Vec::new(), done: false, name: path.to_path_buf() })
     }
 
+    fn with_source(info: VideoInfo, source: Box<dyn FrameSource>, name: &str) -> VideoReader {
+        VideoReader { info, source, warnings: Vec::new(), done: false, name: PathBuf::from(name) }
+    }
+
     /// Reads Y4M from any byte stream (e.g. a pipe from another program).
     pub fn from_y4m(
         reader: impl std::io::Read + Send + 'static,
@@ -202,13 +206,7 @@ impl VideoReader {
         opts: &OpenOptions,
     ) -> Result<Self, VideoError> {
         let (info, source) = y4m::Y4mSource::from_reader(Box::new(reader), name, None, opts)?;
-        Ok(VideoReader {
-            info,
-            source: Box::new(source),
-            warnings: Vec::new(),
-            done: false,
-            name: PathBuf::from(name),
-        })
+        Ok(VideoReader::with_source(info, Box::new(source), name))
     }
 
     /// Reads headerless raw frames (`spec`: size and pixel format) from any byte stream, e.g. stdin.
@@ -220,13 +218,7 @@ impl VideoReader {
         opts: &OpenOptions,
     ) -> Result<Self, VideoError> {
         let (info, source) = raw::RawSource::new(Box::new(reader), name, spec, opts)?;
-        Ok(VideoReader {
-            info,
-            source: Box::new(source),
-            warnings: Vec::new(),
-            done: false,
-            name: PathBuf::from(name),
-        })
+        Ok(VideoReader::with_source(info, Box::new(source), name))
     }
 
     /// Raw frames from this process's stdin.
