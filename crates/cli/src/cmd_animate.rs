@@ -6,7 +6,7 @@ use animate::{highlevel, player, FaceModel, FapEngine, ModelChoice, RenderOption
 use std::path::{Path, PathBuf};
 
 /// Where `shared/data` is: `--data`, else `$MPEG4FACE_DATA`, else `../shared/data` or `shared/data`.
-fn data_dir(arg: &Option<PathBuf>) -> PathBuf {
+pub(crate) fn data_dir(arg: &Option<PathBuf>) -> PathBuf {
     if let Some(d) = arg {
         return d.clone();
     }
@@ -21,7 +21,7 @@ fn data_dir(arg: &Option<PathBuf>) -> PathBuf {
     PathBuf::from("../shared/data")
 }
 
-fn load_model(name: &str, data: &Path) -> anyhow::Result<(FaceModel, FapEngine)> {
+pub(crate) fn load_model(name: &str, data: &Path) -> anyhow::Result<(FaceModel, FapEngine)> {
     let choice: ModelChoice = name.parse().map_err(user)?;
     let model = FaceModel::load(&choice, data)
         .map_err(|e| user(format!("loading model {name:?} (data folder {}): {e}", data.display())))?;

@@ -4,9 +4,12 @@
 //! (the message names the input and what was wrong), 2 an internal error.
 
 mod cmd_animate;
+mod cmd_bench_run;
 mod cmd_eval;
 mod cmd_extract;
 mod cmd_fap;
+mod cmd_run;
+mod cmd_selftest;
 mod cmd_track;
 mod exit;
 mod plot;
@@ -34,6 +37,15 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Video in, animated MPEG-4 face out: track, FAPs, .fap, glTF, ARKit CSV, videos, summary.
+    Run(cmd_run::RunArgs),
+    /// `run` on the sample clip, to see the whole system in one go.
+    Demo(cmd_run::DemoArgs),
+    /// Closed-loop accuracy: render a known performance, run the system on it, compare the FAPs.
+    Selftest(cmd_selftest::SelftestArgs),
+    /// Speed of every stage and of the whole chain, beside a peer pipeline measured in the same run.
+    #[command(subcommand)]
+    Bench(BenchCommand),
     /// Inspect, convert and plot MPEG-4 FAP streams (.fap, .json, .csv).
     #[command(subcommand)]
     Fap(cmd_fap::FapCommand),
@@ -53,8 +65,19 @@ enum Command {
     TrainShapePca(cmd_track::TrainShapePcaArgs),
 }
 
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Every stage of `run` (decode, track, FAPs, deform, render) on one core and all cores, and the
+    /// dlib peer (Python) on the same frames.
+    Run(cmd_bench_run::BenchRunArgs),
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Run(a) => cmd_run::run(&a),
+        Command::Demo(a) => cmd_run::run_demo(&a),
+        Command::Selftest(a) => cmd_selftest::run_selftest(&a),
+        Command::Bench(BenchCommand::Run(a)) => cmd_bench_run::run(&a),
         Command::Fap(c) => cmd_fap::run(c),
         Command::Animate(a) => cmd_animate::run(&a),
         Command::Pose(a) => cmd_animate::run_pose(&a),

@@ -146,6 +146,25 @@ impl Track2d {
         Ok(track)
     }
 
+    /// The track `mpeg4face track` (or [`track::tracker::Tracker`]) made, without a round trip
+    /// through JSON. Frames with a non-finite coordinate count as frames without a face.
+    pub fn from_track(t: &track::tracker::Track) -> Track2d {
+        let v = |p: &[f32; 2]| Vector2::new(p[0] as f64, p[1] as f64);
+        let frames = t
+            .frames
+            .iter()
+            .map(|f| {
+                let lm = f.landmarks.as_ref().filter(|l| l.len() == 68)?;
+                let landmarks: Vec<Vector2<f64>> = lm.iter().map(v).collect();
+                let irises = f.irises.as_ref().map(|[l, r]| (v(l), v(r)));
+                let all = landmarks.iter().chain(irises.iter().flat_map(|(a, b)| [a, b]));
+                let finite = all.into_iter().all(|p| p.x.is_finite() && p.y.is_finite());
+                finite.then_some(Frame2d { landmarks, irises })
+            })
+            .collect();
+        Track2d { fps: if t.fps.is_finite() && t.fps > 0.0 { t.fps as f32 } else { 25.0 }, frames }
+    }
+
     fn as_landmarks68(&self) -> Vec<Option<track::Landmarks68>> {
         self.frames
             .iter()
@@ -209,6 +228,29 @@ fn pixels_of(f: &Frame2d) -> Vec<Option<Vector2<f64>>> {
     px.push(l);
     px.push(r);
     px
+}
+
+/// Make FAPs 48–50 relative to the neutral frame's head pose, as every other FAP is a displacement
+/// from the neutral face: the neutral frame gets 0, and a frame whose face-frame rotation is R(t) gets
+/// the angles of R(t) R(n0)⁻¹ (the rotation about the neutral head's own axes). Without this the head
+/// angles would be measured against the 3-D model's own idea of "frontal", which differs from a real
+/// subject's rest pose by several degrees.
+pub fn head_relative_to_neutral(seq: &mut FapSequence, n0: usize) {
+    use crate::pnp::HeadAngles;
+    let angles = |f: &FapFrame| -> Option<HeadAngles> {
+        let [p, y, r] = [f.get(48)?, f.get(49)?, f.get(50)?].map(|v| v as f64 * 1e-5);
+        Some(HeadAngles { pitch: p, yaw: y, roll: r })
+    };
+    let Some(a0) = seq.frames.get(n0).and_then(angles) else { return };
+    let r0_inv = a0.rotation().inverse();
+    for f in &mut seq.frames {
+        if let Some(a) = angles(f) {
+            let rel = HeadAngles::from_rotation(&(a.rotation() * r0_inv)).to_au();
+            for (n, v) in [48u8, 49, 50].into_iter().zip(rel) {
+                f.set(n, v.round() as f32);
+            }
+        }
+    }
 }
 
 /// One calibrated view: head pose by PnP, depth of the non-rigid points from the subject's neutral
@@ -290,6 +332,7 @@ pub fn extract_single_view(
             }
         }
     }
+    head_relative_to_neutral(&mut seq, n0);
     Ok(Extraction { faps: seq, neutral_frame: n0, neutral, skipped })
 }
 
@@ -359,6 +402,7 @@ pub fn extract_stereo(
             }
         }
     }
+    head_relative_to_neutral(&mut seq, n0);
     Ok(Extraction { faps: seq, neutral_frame: n0, neutral, skipped })
 }
 

@@ -1,0 +1,402 @@
+//! `mpeg4face selftest`: the closed-loop, end-to-end accuracy check of the whole system (paper §VII).
+//!
+//! A known FAP performance (`learn::synth`: coarticulated speech, expressions, blinks, brow raises and
+//! head motion) drives the textured 3-D scan `menpo3d-james` through the FAP engine; the renderer films
+//! it with a known pinhole camera into an H.264 video. `mpeg4face run` then turns that video back into
+//! FAPs twice — with the camera (3-D recovery, §III-E) and without it (the learned mapper, §IV) — and
+//! the recovered `anim.fap` files are compared with the FAPs that made the video, per FAP group, in
+//! FAP units (the standard's units: FAPU/1024 of the face's own proportions, 1e-5 rad for rotations).
+//!
+//! Everything the pipeline sees is pixels in a video file: the tracker, the FAPUs, the neutral face
+//! and the head pose are all estimated, so this is the project's honest end-to-end figure.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::Args;
+use fba::{fap_def, FapFrame, FapSequence};
+use serde::Serialize;
+
+use crate::cmd_animate::{data_dir, load_model};
+use crate::cmd_run::{run, RunArgs};
+use crate::exit::user;
+
+/// Render a known performance, run the system on it, compare the FAPs.
+#[derive(Args, Debug)]
+pub struct SelftestArgs {
+    /// Frames of performance (at 25 fps), after 10 neutral frames.
+    #[arg(long, default_value_t = 200)]
+    pub frames: usize,
+    /// Seed of the synthetic performance.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Largest head yaw/pitch of the performance, degrees.
+    #[arg(long, default_value_t = 12.0)]
+    pub head_degrees: f32,
+    /// Width and height of the rendered video.
+    #[arg(long, default_value_t = 480)]
+    pub size: u32,
+    /// Keep the video, the ground truth and both runs' outputs in this folder.
+    #[arg(long)]
+    pub keep: Option<PathBuf>,
+    /// The shared data folder (models3d/...).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Error of one FAP group.
+#[derive(Serialize, Debug, Clone)]
+pub struct GroupError {
+    pub group: u8,
+    pub name: &'static str,
+    pub faps: Vec<u8>,
+    /// Frames × FAPs compared.
+    pub samples: usize,
+    /// RMS of recovered − true, FAP units.
+    pub rms_error: f64,
+    /// RMS of the true values (the error of answering "neutral").
+    pub rms_truth: f64,
+    /// rms_error / rms_truth: 0 perfect, 1 no better than the neutral face.
+    pub relative: f64,
+    /// Pearson correlation of recovered and true values.
+    pub correlation: f64,
+}
+
+#[derive(Serialize, Debug)]
+pub struct PathReport {
+    pub path: String,
+    pub frames: usize,
+    pub tracked_frames: usize,
+    pub groups: Vec<GroupError>,
+    /// The mean over groups of err/true (every group weighs the same).
+    pub overall_relative: f64,
+    /// The mean over groups of the correlation.
+    pub overall_correlation: f64,
+}
+
+#[derive(Serialize, Debug)]
+pub struct SelftestReport {
+    pub model: String,
+    pub frames: usize,
+    pub size: u32,
+    pub seed: u64,
+    pub head_degrees: f32,
+    pub camera: serde_json::Value,
+    pub paths: Vec<PathReport>,
+    /// Paths whose run failed, with the error.
+    pub failed: Vec<String>,
+}
+
+fn group_name(g: u8) -> &'static str {
+    match g {
+        2 => "jaw, chin, inner lips",
+        3 => "eyes, eyelids",
+        4 => "eyebrows",
+        5 => "cheeks",
+        7 => "head rotation",
+        8 => "outer lips",
+        _ => "other",
+    }
+}
+
+#[derive(Default)]
+struct Acc {
+    n: usize,
+    se: f64,
+    st: f64,
+    sp: f64,
+    stt: f64,
+    spp: f64,
+    stp: f64,
+}
+
+impl Acc {
+    fn add(&mut self, t: f64, p: f64) {
+        self.n += 1;
+        self.se += (p - t) * (p - t);
+        self.st += t;
+        self.sp += p;
+        self.stt += t * t;
+        self.spp += p * p;
+        self.stp += t * p;
+    }
+    fn rms_error(&self) -> f64 {
+        (self.se / self.n.max(1) as f64).sqrt()
+    }
+    fn rms_truth(&self) -> f64 {
+        (self.stt / self.n.max(1) as f64).sqrt()
+    }
+    fn correlation(&self) -> f64 {
+        let n = self.n as f64;
+        let cov = self.stp - self.st * self.sp / n;
+        let vt = self.stt - self.st * self.st / n;
+        let vp = self.spp - self.sp * self.sp / n;
+        if vt <= 0.0 || vp <= 0.0 {
+            0.0
+        } else {
+            cov / (vt * vp).sqrt()
+        }
+    }
+}
+
+/// Compare `pred` with `truth` frame by frame on the paper's FAPs that both carry and `truth` moves.
+pub fn compare(truth: &FapSequence, pred: &FapSequence) -> (Vec<GroupError>, f64, f64) {
+    let moved: Vec<u8> = fba::fap::paper_faps()
+        .map(|d| d.number)
+        .filter(|&n| truth.frames.iter().any(|f| f.get(n).is_some_and(|v| v != 0.0)))
+        .collect();
+    let mut groups: BTreeMap<u8, (Vec<u8>, Acc)> = BTreeMap::new();
+    for (t, p) in truth.frames.iter().zip(&pred.frames) {
+        for &n in &moved {
+            let (Some(tv), Some(pv)) = (t.get(n), p.get(n)) else { continue };
+            let g = fap_def(n).map(|d| d.group).unwrap_or(0);
+            let e = groups.entry(g).or_default();
+            if !e.0.contains(&n) {
+                e.0.push(n);
+            }
+            e.1.add(tv as f64, pv as f64);
+        }
+    }
+    let out: Vec<GroupError> = groups
+        .into_iter()
+        .map(|(g, (faps, a))| GroupError {
+            group: g,
+            name: group_name(g),
+            faps,
+            samples: a.n,
+            rms_error: a.rms_error(),
+            rms_truth: a.rms_truth(),
+            relative: a.rms_error() / a.rms_truth().max(1e-9),
+            correlation: a.correlation(),
+        })
+        .collect();
+    // Groups have different units and ranges (head angles are 100× lip FAPs), so the overall figures
+    // weight every group equally.
+    let k = out.len().max(1) as f64;
+    let rel = out.iter().map(|g| g.relative).sum::<f64>() / k;
+    let corr = out.iter().map(|g| g.correlation).sum::<f64>() / k;
+    (out, rel, corr)
+}
+
+/// The renderer's camera as a calibrated pinhole camera (recon's convention: x right, y down, z
+/// forward; pixel origin at the top-left pixel's centre, where the renderer samples pixel centres).
+fn calibrated(cam: &animate::render::Camera, size: u32) -> recon::camera::Camera {
+    use nalgebra::{Matrix3, Rotation3, Vector3};
+    let v = |a: [f32; 3]| Vector3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+    let f = (v(cam.target) - v(cam.eye)).normalize();
+    let r = f.cross(&v(cam.up)).normalize();
+    let u = r.cross(&f);
+    let rot = Matrix3::from_rows(&[r.transpose(), (-u).transpose(), f.transpose()]);
+    let rot = Rotation3::from_matrix_unchecked(rot);
+    let t = -(rot * v(cam.eye));
+    let h = size as f64;
+    let focal = (h / 2.0) / ((cam.fov_y_deg as f64).to_radians() / 2.0).tan();
+    let c = h / 2.0 - 0.5;
+    recon::camera::Camera::new(recon::camera::Intrinsics::new(focal, focal, c, c)).with_pose(rot, t)
+}
+
+/// The ground-truth performance: 10 neutral frames, then `frames` of synthetic performance.
+fn performance(a: &SelftestArgs) -> FapSequence {
+    let spec = learn::synth::PerformanceSpec {
+        seconds: a.frames as f32 / 25.0,
+        fps: 25.0,
+        head_degrees: a.head_degrees,
+        seed: a.seed,
+        ..Default::default()
+    };
+    let perf = learn::synth::generate(&spec);
+    let mut seq = FapSequence::new(format!("selftest seed {}", a.seed), 25.0);
+    let mut neutral = FapFrame::default();
+    for d in fba::fap::paper_faps() {
+        neutral.set(d.number, 0.0);
+    }
+    seq.frames.extend(std::iter::repeat_n(neutral, 10));
+    seq.frames.extend(perf.frames);
+    seq
+}
+
+pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
+    if !(128..=1024).contains(&a.size) || a.size % 2 != 0 {
+        return Err(user(format!("--size {} must be an even number in 128..=1024", a.size)));
+    }
+    if a.frames == 0 || a.frames > 5000 {
+        return Err(user(format!("--frames {} must be in 1..=5000", a.frames)));
+    }
+    let tmp = tempfile::tempdir().context("making a temporary folder")?;
+    let dir = match &a.keep {
+        Some(d) => {
+            std::fs::create_dir_all(d).map_err(|e| user(format!("{}: {e}", d.display())))?;
+            d.clone()
+        }
+        None => tmp.path().to_path_buf(),
+    };
+    let data = data_dir(&a.data);
+    let (model, engine) = load_model("james", &data)?;
+    let truth = performance(a);
+    fba::fapfile::write(&dir.join("truth.fap"), &truth, fba::fapfile::Dialect::Mpeg4).map_err(user)?;
+
+    // Film the performance: the face fills about half the frame, as in a webcam close-up.
+    let mut cam = animate::player::face_camera(&model, 1.0);
+    for k in 0..3 {
+        cam.eye[k] = cam.target[k] + (cam.eye[k] - cam.target[k]) * 1.8;
+    }
+    let camera = calibrated(&cam, a.size);
+    camera.save(&dir.join("camera.json")).map_err(user)?;
+    let video = dir.join("selftest.mp4");
+    render_video(&model, &engine, &truth, &cam, a.size, &video)?;
+
+    let mut paths = Vec::new();
+    let mut failed = Vec::new();
+    for (label, cam_file) in [("camera", Some(dir.join("camera.json"))), ("learned", None)] {
+        let out = dir.join(format!("run-{label}"));
+        let args = RunArgs {
+            video: Some(video.clone()),
+            output: Some(out.clone()),
+            camera: cam_file,
+            mapper: None,
+            model: "canonical".into(),
+            neutral: Some(0),
+            face: 0,
+            size: 256,
+            no_video: a.keep.is_none(),
+            live: false,
+            stdin: None,
+            fps: 25.0,
+            data: a.data.clone(),
+            json: false,
+        };
+        if let Err(e) = run(&args) {
+            eprintln!("selftest: the {label} run failed: {e:#}");
+            failed.push(format!("{label}: {e:#}"));
+            continue;
+        }
+        let (pred, _) =
+            fba::fapfile::read(&out.join("anim.fap"), fba::ReadOptions { lenient: false }).map_err(user)?;
+        let summary: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(out.join("summary.json")).context("reading summary.json")?,
+        )?;
+        let (groups, rel, corr) = compare(&truth, &pred);
+        paths.push(PathReport {
+            path: summary["fap_path"].as_str().unwrap_or(label).to_string(),
+            frames: truth.frames.len(),
+            tracked_frames: summary["tracked_frames"].as_u64().unwrap_or(0) as usize,
+            groups,
+            overall_relative: rel,
+            overall_correlation: corr,
+        });
+    }
+    let report = SelftestReport {
+        model: model.mesh.name.clone(),
+        frames: truth.frames.len(),
+        size: a.size,
+        seed: a.seed,
+        head_degrees: a.head_degrees,
+        camera: serde_json::from_str(&camera.to_json()).unwrap_or_default(),
+        paths,
+        failed: failed.clone(),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_report(&report);
+    }
+    if let Some(d) = &a.keep {
+        fba::write_atomic(&d.join("selftest.json"), serde_json::to_string_pretty(&report)?.as_bytes())
+            .map_err(user)?;
+    }
+    if !failed.is_empty() {
+        return Err(anyhow::anyhow!("{} of the runs failed: {}", failed.len(), failed.join("; ")));
+    }
+    Ok(())
+}
+
+fn render_video(
+    model: &animate::FaceModel,
+    engine: &animate::FapEngine,
+    seq: &FapSequence,
+    cam: &animate::render::Camera,
+    size: u32,
+    out: &Path,
+) -> anyhow::Result<()> {
+    let opts = animate::RenderOptions { width: size, height: size, ..Default::default() };
+    let mut renderer = animate::Renderer::new(opts);
+    let mut writer = track::video::VideoWriter::create(out, size, size, seq.fps as f64).map_err(user)?;
+    let pb = indicatif::ProgressBar::new(seq.frames.len() as u64);
+    pb.set_prefix("render truth");
+    let mut pos = Vec::new();
+    for f in &seq.frames {
+        engine.deform(f, &mut pos);
+        let fr = renderer.render(&model.mesh, &pos, cam);
+        let img = image::RgbImage::from_raw(fr.width, fr.height, fr.rgb).context("rendered frame size")?;
+        writer.write(&img).map_err(user)?;
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    writer.finish().map_err(user)?;
+    Ok(())
+}
+
+fn print_report(r: &SelftestReport) {
+    println!(
+        "selftest: {} frames of a known performance on {} ({}x{}, head up to {}°, seed {})",
+        r.frames, r.model, r.size, r.size, r.head_degrees, r.seed
+    );
+    for p in &r.paths {
+        println!("\n{}: {}/{} frames tracked", p.path, p.tracked_frames, p.frames);
+        println!("  {:24} {:>6} {:>10} {:>10} {:>9} {:>6}", "group", "FAPs", "RMS err", "RMS true", "err/true", "corr");
+        for g in &p.groups {
+            println!(
+                "  {:24} {:>6} {:>10.1} {:>10.1} {:>9.2} {:>6.2}",
+                format!("{} {}", g.group, g.name),
+                g.faps.len(),
+                g.rms_error,
+                g.rms_truth,
+                g.relative,
+                g.correlation
+            );
+        }
+        println!("  mean over groups: err/true {:.2}, correlation {:.2}", p.overall_relative, p.overall_correlation);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn compare_is_zero_for_identical_and_one_for_neutral() {
+        let mut truth = FapSequence::new("t", 25.0);
+        for k in 0..10 {
+            let mut f = FapFrame::default();
+            f.set(3, 100.0 * k as f32);
+            f.set(48, -50.0 * k as f32);
+            truth.frames.push(f);
+        }
+        let (g, rel, corr) = compare(&truth, &truth);
+        assert_eq!(g.len(), 2);
+        assert!(rel < 1e-12 && (corr - 1.0).abs() < 1e-9);
+        let mut zero = truth.clone();
+        for f in &mut zero.frames {
+            f.set(3, 0.0);
+            f.set(48, 0.0);
+        }
+        let (_, rel, _) = compare(&truth, &zero);
+        assert!((rel - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_calibrated_camera_projects_like_the_renderer() {
+        let cam = animate::render::Camera { eye: [10.0, 20.0, 300.0], target: [0.0, 0.0, 0.0], up: [0.0, 1.0, 0.0], fov_y_deg: 25.0 };
+        let c = calibrated(&cam, 400);
+        // The target is on the optical axis: the image centre.
+        let p = c.project(&nalgebra::Vector3::zeros()).unwrap();
+        assert!((p.x - 199.5).abs() < 1e-6 && (p.y - 199.5).abs() < 1e-6, "{p}");
+        // A point above the target appears above the centre (smaller y).
+        let q = c.project(&nalgebra::Vector3::new(0.0, 10.0, 0.0)).unwrap();
+        assert!(q.y < p.y);
+    }
+}

@@ -1,0 +1,228 @@
+//! `mpeg4face run` / `run --live` / `selftest` end to end on real clips, and on the bad inputs the
+//! integrated system must survive (issue: reliability of the integrated system).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn data() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
+}
+
+fn have_models() -> bool {
+    let ok = Path::new("/usr/share/dlib/shape_predictor_68_face_landmarks.dat").exists();
+    if !ok {
+        eprintln!("skipped: dlib's model is missing (scripts/install-deps.sh installs libdlib-data)");
+    }
+    ok
+}
+
+fn mpeg4face(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mpeg4face"))
+        .args(args)
+        .env("MPEG4FACE_DATA", data())
+        .output()
+        .expect("running mpeg4face")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+fn no_temp_files(dir: &Path) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().to_string();
+        assert!(!name.ends_with(".tmp") && !name.starts_with('.'), "left behind: {name}");
+    }
+}
+
+#[test]
+fn run_writes_every_output_for_a_real_clip() {
+    if !have_models() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let clip = data().join("video/carphone.mp4");
+    let o = mpeg4face(&["run", clip.to_str().unwrap(), "-o", out.to_str().unwrap(), "--size", "256"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in
+        ["track.json", "overlay.mp4", "anim.fap", "anim.glb", "arkit.csv", "side_by_side.mp4", "faps.png", "summary.json"]
+    {
+        let m = std::fs::metadata(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(m.len() > 100, "{f} is {} bytes", m.len());
+    }
+    no_temp_files(&out);
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["frames"], 120);
+    assert!(s["tracked_frames"].as_u64().unwrap() >= 110, "{s}");
+    assert!(s["fap_path"].as_str().unwrap().contains("learned mapper"), "{s}");
+    for stage in ["track", "faps", "export", "render"] {
+        assert!(s["stages"][stage]["fps"].as_f64().unwrap() > 0.0, "{stage}: {s}");
+    }
+    let (seq, _) = fba::fapfile::read(&out.join("anim.fap"), fba::ReadOptions { lenient: false }).unwrap();
+    assert_eq!(seq.frames.len(), 120);
+    // The mouth moves in a talking clip: open_jaw (3) or the lower lip (5) varies.
+    let spread = |n: u8| {
+        let c = seq.held_curve(n);
+        c.iter().cloned().fold(f32::MIN, f32::max) - c.iter().cloned().fold(f32::MAX, f32::min)
+    };
+    assert!(spread(3).max(spread(5)) > 20.0, "no mouth motion recovered");
+    let glb = std::fs::read(out.join("anim.glb")).unwrap();
+    assert_eq!(&glb[..4], b"glTF");
+    // The side-by-side video has every frame.
+    let probe = Command::new("ffprobe")
+        .args(["-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries", "stream=nb_read_frames"])
+        .args(["-of", "csv=p=0"])
+        .arg(out.join("side_by_side.mp4"))
+        .output()
+        .unwrap();
+    assert_eq!(String::from_utf8_lossy(&probe.stdout).trim(), "120");
+}
+
+#[test]
+fn a_face_that_leaves_is_marked_not_invented() {
+    if !have_models() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let clip = data().join("video/py-feat/face_noface.mov");
+    let o = mpeg4face(&["run", clip.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-video"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let untracked = s["untracked"].as_array().unwrap();
+    assert!(!untracked.is_empty(), "{s}");
+    let tracked = s["tracked_frames"].as_u64().unwrap();
+    assert!(tracked > 20 && tracked < s["frames"].as_u64().unwrap(), "{s}");
+    let (seq, _) = fba::fapfile::read(&out.join("anim.fap"), fba::ReadOptions { lenient: false }).unwrap();
+    let [a, b] = [untracked[0][0].as_u64().unwrap() as usize, untracked[0][1].as_u64().unwrap() as usize];
+    for k in a..=b {
+        assert_eq!(seq.frames[k].present().count(), 0, "frame {k} has no face but carries FAPs");
+    }
+    no_temp_files(&out);
+}
+
+#[test]
+fn bad_inputs_give_clear_errors() {
+    if !have_models() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let clip = data().join("video/carphone.mp4");
+    // No face at all: exit 1, the message says so, the track and summary mark every frame.
+    let out = dir.path().join("noface");
+    let nf = data().join("video/py-feat/no_face.mp4");
+    let o = mpeg4face(&["run", nf.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-video"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no face"), "{}", stderr(&o));
+    assert!(out.join("track.json").is_file() && out.join("summary.json").is_file());
+    assert!(!out.join("anim.fap").exists());
+    // A missing camera file: exit 1 before any work, the message names the file.
+    let out = dir.path().join("nocam");
+    let o = mpeg4face(&["run", clip.to_str().unwrap(), "-o", out.to_str().unwrap(), "--camera", "/nonexistent/cam.json"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("/nonexistent/cam.json"), "{}", stderr(&o));
+    assert!(!out.join("track.json").exists());
+    // A mapper file that is not one of ours.
+    let bad = dir.path().join("mapper.json");
+    std::fs::write(&bad, br#"{"format_version": 999, "mapper": {}}"#).unwrap();
+    let o = mpeg4face(&["run", clip.to_str().unwrap(), "-o", out.to_str().unwrap(), "--mapper", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("mapper.json"), "{}", stderr(&o));
+    // Not a video.
+    let o = mpeg4face(&["run", bad.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    // A truncated video: whatever frames decode are used, with a warning; no temp files are left.
+    let bytes = std::fs::read(&clip).unwrap();
+    let cut = dir.path().join("cut.mp4");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let out = dir.path().join("cut");
+    let o = mpeg4face(&["run", cut.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-video"]);
+    match o.status.code() {
+        Some(0) => {
+            let s: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+            assert!(s["frames"].as_u64().unwrap() < 120, "{s}");
+        }
+        Some(1) => assert!(stderr(&o).contains("cut.mp4"), "{}", stderr(&o)),
+        c => panic!("exit {c:?}: {}", stderr(&o)),
+    }
+    if out.is_dir() {
+        no_temp_files(&out);
+    }
+}
+
+#[test]
+fn live_mode_emits_one_line_per_frame() {
+    if !have_models() {
+        return;
+    }
+    let clip = data().join("video/carphone.mp4");
+    let raw = Command::new("ffmpeg")
+        .args(["-v", "error", "-i"])
+        .arg(&clip)
+        .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+        .output()
+        .unwrap();
+    assert_eq!(raw.stdout.len(), 176 * 144 * 3 * 120);
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mpeg4face"))
+        .args(["run", "--live", "--stdin", "176x144", "--fps", "30", "-o"])
+        .arg(dir.path())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let bytes = raw.stdout.clone();
+    let feeder = std::thread::spawn(move || {
+        use std::io::Write;
+        let _ = stdin.write_all(&bytes);
+    });
+    let o = child.wait_with_output().unwrap();
+    feeder.join().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8_lossy(&o.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 120);
+    assert!(lines.iter().filter(|l| l["face"] == true).count() >= 110);
+    assert!(lines.iter().all(|l| l["latency_ms"].as_f64().unwrap() >= 0.0));
+    assert!(lines[60]["faps"].as_object().unwrap().len() >= 20, "{}", lines[60]);
+    assert!(dir.path().join("anim.fap").is_file() && dir.path().join("track.json").is_file());
+}
+
+/// The project's end-to-end accuracy figure (README, "Closed loop"): a known performance rendered on
+/// the textured scan, filmed by a known camera, turned back into FAPs by `run`. The thresholds sit
+/// above today's measured errors with a margin, so a regression anywhere in the chain fails here.
+#[test]
+fn selftest_end_to_end_accuracy_does_not_regress() {
+    if !have_models() {
+        return;
+    }
+    let o = mpeg4face(&["selftest", "--frames", "90", "--size", "400", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let paths = r["paths"].as_array().unwrap();
+    assert_eq!(paths.len(), 2, "{r}");
+    let group = |p: &serde_json::Value, g: u64| {
+        p["groups"].as_array().unwrap().iter().find(|x| x["group"] == g).cloned().unwrap_or_default()
+    };
+    for p in paths {
+        assert_eq!(p["tracked_frames"], p["frames"], "{p}");
+    }
+    let camera = &paths[0];
+    assert!(camera["path"].as_str().unwrap().starts_with("camera"), "{camera}");
+    let head = group(camera, 7);
+    assert!(head["relative"].as_f64().unwrap() < SELFTEST_CAMERA_HEAD_REL, "{head}");
+    assert!(head["correlation"].as_f64().unwrap() > 0.9, "{head}");
+    assert!(camera["overall_relative"].as_f64().unwrap() < SELFTEST_CAMERA_REL, "{camera}");
+    let learned = &paths[1];
+    assert!(learned["overall_relative"].as_f64().unwrap() < SELFTEST_LEARNED_REL, "{learned}");
+}
+
+// Measured 2026-12-15 with these settings (90 frames, 400 px, seed 7): camera path mean err/true 1.33
+// (head 0.23), learned path 0.64. See the README's closed-loop table for the per-group figures.
+const SELFTEST_CAMERA_HEAD_REL: f64 = 0.4;
+const SELFTEST_CAMERA_REL: f64 = 1.7;
+const SELFTEST_LEARNED_REL: f64 = 0.85;
