@@ -7,6 +7,7 @@ mod cmd_animate;
 mod cmd_eval;
 mod cmd_extract;
 mod cmd_fap;
+mod cmd_learn;
 mod cmd_track;
 mod exit;
 mod plot;
@@ -51,6 +52,10 @@ enum Command {
     EvalLandmarks(cmd_eval::EvalArgs),
     /// Learn the tracker's shape PCA model from a folder of 68-point .pts annotations.
     TrainShapePca(cmd_track::TrainShapePcaArgs),
+    /// Write a synthetic landmark/FAP corpus (paper §IV training data); train-mapper learns from it.
+    Synth(cmd_learn::SynthArgs),
+    /// Train the camera-free landmark → FAP mapper (ISODATA, HMM, per-state MLP) with a report.
+    TrainMapper(cmd_learn::TrainMapperArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -63,6 +68,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Track(a) => cmd_track::run(&a),
         Command::EvalLandmarks(a) => cmd_eval::run(&a),
         Command::TrainShapePca(a) => cmd_track::run_train(&a),
+        Command::Synth(a) => cmd_learn::run_synth(&a),
+        Command::TrainMapper(a) => cmd_learn::run_train(&a),
     }
 }
 

@@ -23,12 +23,38 @@ use crate::mapper::TrainingSequence;
 
 /// A face to animate with the 68 landmark vertices on its mesh.
 pub struct Subject {
+    pub name: String,
     pub model: FaceModel,
     pub engine: FapEngine,
     pub landmark_vertices: Vec<u32>,
 }
 
+/// The subjects [`Subject::load`] knows.
+pub const SUBJECTS: [&str; 3] = ["arkit", "james", "canonical"];
+
+fn nearest_vertex(model: &FaceModel, p: [f32; 3]) -> u32 {
+    let d = |q: &[f32; 3]| (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2);
+    (0..model.skin_vertices)
+        .min_by(|&a, &b| d(&model.mesh.positions[a]).total_cmp(&d(&model.mesh.positions[b])))
+        .unwrap_or(0) as u32
+}
+
 impl Subject {
+    /// `arkit`, `james` or `canonical` from `data` (the shared data folder).
+    pub fn load(name: &str, data: &Path) -> Result<Subject, String> {
+        match name {
+            "arkit" => Self::arkit(data),
+            "james" => Self::james(data),
+            "canonical" | "mediapipe" => Self::canonical(data),
+            other => Err(format!("unknown subject {other:?}: use one of {}", SUBJECTS.join(", "))),
+        }
+    }
+
+    fn with(name: &str, model: FaceModel, landmark_vertices: Vec<u32>) -> Subject {
+        let engine = FapEngine::new(&model);
+        Subject { name: name.into(), model, engine, landmark_vertices }
+    }
+
     /// The ARKit neutral face from `data` (the shared data folder).
     pub fn arkit(data: &Path) -> Result<Subject, String> {
         let model = FaceModel::arkit(data).map_err(|e| e.to_string())?;
@@ -38,8 +64,51 @@ impl Subject {
         if idx.len() != 68 || idx.iter().any(|&i| i as usize >= model.skin_vertices) {
             return Err(format!("{}: expected 68 vertex indices of the mesh", lpath.display()));
         }
-        let engine = FapEngine::new(&model);
-        Ok(Subject { model, engine, landmark_vertices: idx })
+        Ok(Self::with("arkit", model, idx))
+    }
+
+    /// The menpo3d james scan: its 68 annotated landmarks (in the frame [`FaceModel::james`] puts
+    /// the mesh in), each snapped to the nearest mesh vertex.
+    pub fn james(data: &Path) -> Result<Subject, String> {
+        let model = FaceModel::james(data).map_err(|e| e.to_string())?;
+        let lms = animate::models::read_menpo_ljson68(&data.join("models3d/menpo3d-james/james.ljson"))
+            .map_err(|e| e.to_string())?;
+        let t = animate::models::frontalise(&lms);
+        let idx = lms.iter().map(|p| nearest_vertex(&model, t.apply(*p))).collect();
+        Ok(Self::with("james", model, idx))
+    }
+
+    /// The MediaPipe canonical face. It has no 68-point annotation, so the ARKit face's 68 landmarks
+    /// are carried over: an affine map fitted on the MPEG-4 feature points both bindings define, then
+    /// a snap to the nearest skin vertex.
+    pub fn canonical(data: &Path) -> Result<Subject, String> {
+        let reference = Self::arkit(data)?;
+        let model = FaceModel::canonical(data).map_err(|e| e.to_string())?;
+        let (rp, mp) = (reference.model.points(), model.points());
+        let pairs: Vec<([f32; 3], [f32; 3])> =
+            rp.iter().filter_map(|(k, a)| mp.get(k).map(|b| (*a, *b))).collect();
+        if pairs.len() < 8 {
+            return Err("canonical: too few feature points shared with the ARKit binding".into());
+        }
+        // Least-squares affine map reference → model: [x y z 1] · A (4 × 3).
+        let x = DMatrix::from_fn(pairs.len(), 4, |r, c| if c == 3 { 1.0 } else { pairs[r].0[c] as f64 });
+        let y = DMatrix::from_fn(pairs.len(), 3, |r, c| pairs[r].1[c] as f64);
+        let a = (x.transpose() * &x).try_inverse().ok_or("canonical: degenerate feature points")?
+            * x.transpose()
+            * y;
+        let idx = reference
+            .landmark_vertices
+            .iter()
+            .map(|&v| {
+                let p = reference.model.mesh.positions[v as usize];
+                let q = [0, 1, 2].map(|c| {
+                    (p[0] as f64 * a[(0, c)] + p[1] as f64 * a[(1, c)] + p[2] as f64 * a[(2, c)] + a[(3, c)])
+                        as f32
+                });
+                nearest_vertex(&model, q)
+            })
+            .collect();
+        Ok(Self::with("canonical", model, idx))
     }
 
     /// 68 landmarks and the two pupils (3-D, model frame) of every frame of a performance.
@@ -58,6 +127,24 @@ impl Subject {
                 pts
             })
             .collect()
+    }
+
+    /// The outer-eye-corner distance of the neutral face (model units).
+    pub fn eye_distance(&self) -> f32 {
+        let n3 = &self.points3d(&FapSequence {
+            name: "neutral".into(),
+            fps: 25.0,
+            frames: vec![Default::default()],
+        })[0];
+        ((n3[36][0] - n3[45][0]).powi(2) + (n3[36][1] - n3[45][1]).powi(2)).sqrt()
+    }
+
+    /// The subject's performance seen through `view`: 68 landmarks and two pupils per frame, pixels,
+    /// with the view's landmark noise (seeded).
+    pub fn observe(&self, perf: &FapSequence, view: &View, seed: u64) -> Vec<Vec<Point2>> {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let eye = self.eye_distance();
+        self.points3d(perf).iter().map(|p3| project(p3, view, eye, Some(&mut rng))).collect()
     }
 }
 

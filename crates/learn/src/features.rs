@@ -79,6 +79,22 @@ impl NeutralShape {
     }
 }
 
+/// Φ of every frame of a landmark track (68 points per frame) against the track's own frame
+/// `neutral`. Irises are not used (eye-contour centroids stand in), so Φ is the same whether the
+/// tracker reports irises or not. Frames without landmarks, or with landmarks that cannot be aligned,
+/// give `None`; an unusable neutral frame is an error naming it.
+pub fn track_phi(frames: &[Option<&[Point2]>], neutral: usize) -> Result<Vec<Option<Vec<f64>>>, String> {
+    let pts = |l: &[Point2]| frame_points(&Landmarks68 { points: l.to_vec() }, None);
+    let n = frames
+        .get(neutral)
+        .ok_or_else(|| format!("neutral frame {neutral} is past the last frame ({})", frames.len()))?
+        .ok_or_else(|| format!("neutral frame {neutral} has no landmarks"))?;
+    let shape = pts(n).and_then(NeutralShape::new).ok_or_else(|| {
+        format!("neutral frame {neutral}: landmarks not 68 finite points with distinct eye corners")
+    })?;
+    Ok(frames.iter().map(|f| f.and_then(pts).and_then(|p| shape.phi(&p))).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

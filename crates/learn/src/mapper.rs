@@ -40,6 +40,11 @@ pub struct MapperConfig {
     pub mlp_samples: usize,
     pub mlp_epochs: usize,
     pub seed: u64,
+    /// Ψ columns left out of the states (ISODATA, HMM) and predicted by the global regression in
+    /// every decoder: head pose, which combines freely with any expression and would otherwise
+    /// multiply the states, and FAPs Φ cannot see (eyeball rotations without irises).
+    #[serde(default)]
+    pub global_columns: Vec<usize>,
 }
 
 impl Default for MapperConfig {
@@ -53,6 +58,7 @@ impl Default for MapperConfig {
             mlp_samples: 600,
             mlp_epochs: 40,
             seed: 1,
+            global_columns: vec![],
         }
     }
 }
@@ -118,6 +124,9 @@ pub struct Mapper {
     pub log_state_prior: Vec<f64>,
     pub state_regressions: Vec<Linear>,
     pub global_regression: Linear,
+    /// See [`MapperConfig::global_columns`].
+    #[serde(default)]
+    pub global_columns: Vec<usize>,
 }
 
 /// Mapper outputs for one sequence by each decoder.
@@ -161,6 +170,28 @@ impl Mapper {
 
     fn unstandardise(&self, z: &DMatrix<f64>) -> DMatrix<f64> {
         DMatrix::from_fn(z.nrows(), z.ncols(), |t, f| z[(t, f)] * self.psi_std[f] + self.psi_mean[f])
+    }
+
+    /// Standardised Ψ as the states see it: the global columns zeroed.
+    pub fn state_space(&self, z: &DMatrix<f64>) -> DMatrix<f64> {
+        let mut z = z.clone();
+        for &c in &self.global_columns {
+            z.column_mut(c).fill(0.0);
+        }
+        z
+    }
+
+    /// Overwrite the global columns of standardised predictions `z` with the global regression's.
+    fn fill_global(&self, x: &DMatrix<f64>, z: &mut DMatrix<f64>) {
+        if self.global_columns.is_empty() {
+            return;
+        }
+        for t in 0..x.nrows() {
+            let y = self.global_regression.apply(&x.row(t).iter().copied().collect::<Vec<_>>());
+            for &c in &self.global_columns {
+                z[(t, c)] = y[c];
+            }
+        }
     }
 
     /// Train on sequences of (Φ, Ψ).
@@ -209,25 +240,28 @@ impl Mapper {
             log_state_prior: vec![],
             state_regressions: vec![],
             global_regression: Linear { w: DMatrix::zeros(f, k + 1) },
+            global_columns: cfg.global_columns.iter().copied().filter(|&c| c < f).collect(),
         };
         let z_seqs: Vec<DMatrix<f64>> = seqs.iter().map(|s| m.standardise_psi(&s.psi)).collect();
         let x_seqs: Vec<DMatrix<f64>> = seqs.iter().map(|s| m.project(&s.phi)).collect();
         let z_all = stack(z_seqs.iter().cloned());
         let x_all = stack(x_seqs.iter().cloned());
-        // States: ISODATA on standardised Ψ, then the HMM by EM.
-        let clusters = isodata(&z_all, &cfg.isodata);
+        // States: ISODATA on standardised Ψ (global columns zeroed), then the HMM by EM.
+        let zs_seqs: Vec<DMatrix<f64>> = z_seqs.iter().map(|z| m.state_space(z)).collect();
+        let zs_all = stack(zs_seqs.iter().cloned());
+        let clusters = isodata(&zs_all, &cfg.isodata);
         let s_n = clusters.centres.len();
-        let err_sq = error_square(&z_all, &clusters);
+        let err_sq = error_square(&zs_all, &clusters);
         let mut labels = Vec::new();
         let mut off = 0;
         for z in &z_seqs {
             labels.push(clusters.labels[off..off + z.nrows()].to_vec());
             off += z.nrows();
         }
-        let mut hmm = GaussianHmm::from_labels(&z_seqs, &labels, s_n, 1e-3);
-        let em = hmm.train_em(&z_seqs, cfg.em_iterations, 1e-5);
-        let paths: Vec<Vec<usize>> = z_seqs.iter().map(|z| hmm.decode(z)).collect();
-        let perplexity_train = hmm.perplexity(&z_seqs);
+        let mut hmm = GaussianHmm::from_labels(&zs_seqs, &labels, s_n, 1e-3);
+        let em = hmm.train_em(&zs_seqs, cfg.em_iterations, 1e-5);
+        let paths: Vec<Vec<usize>> = zs_seqs.iter().map(|z| hmm.decode(z)).collect();
+        let perplexity_train = hmm.perplexity(&zs_seqs);
         let path_all: Vec<usize> = paths.iter().flatten().copied().collect();
         let mut counts = vec![0usize; s_n];
         path_all.iter().for_each(|&s| counts[s] += 1);
@@ -332,6 +366,8 @@ impl Mapper {
                 paper[(t, c)] = self.hmm.means[states[t]][c];
             }
         }
+        self.fill_global(&x, &mut hybrid);
+        self.fill_global(&x, &mut paper);
         Decoded { hybrid: self.unstandardise(&hybrid), paper: self.unstandardise(&paper), states }
     }
 
@@ -361,7 +397,60 @@ impl Mapper {
                 z[(t, c)] = v;
             }
         }
+        self.fill_global(&x, &mut z);
         self.unstandardise(&z)
+    }
+}
+
+/// Which decoder turns Φ into FAPs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Decoder {
+    /// Hybrid HMM/ANN, per-state regressions blended by the state posteriors.
+    Hybrid,
+    /// The paper's output: the mean FAPs of each frame's Viterbi state.
+    PaperStates,
+    /// One ridge regression for every frame (baseline).
+    Ridge,
+    /// Per-frame best MLP state's regression, no HMM (baseline).
+    FrameMlp,
+}
+
+impl Decoder {
+    pub const ALL: [Decoder; 4] = [Decoder::Hybrid, Decoder::PaperStates, Decoder::Ridge, Decoder::FrameMlp];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Decoder::Hybrid => "hybrid",
+            Decoder::PaperStates => "paper-states",
+            Decoder::Ridge => "ridge",
+            Decoder::FrameMlp => "frame-mlp",
+        }
+    }
+}
+
+impl std::fmt::Display for Decoder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl Mapper {
+    /// FAPs (T × F) of one sequence of Φ (T × D) by one decoder, with the Viterbi path when the
+    /// decoder has one.
+    pub fn run(&self, decoder: Decoder, phi: &DMatrix<f64>) -> (DMatrix<f64>, Option<Vec<usize>>) {
+        match decoder {
+            Decoder::Hybrid => {
+                let d = self.decode(phi);
+                (d.hybrid, Some(d.states))
+            }
+            Decoder::PaperStates => {
+                let d = self.decode(phi);
+                (d.paper, Some(d.states))
+            }
+            Decoder::Ridge => (self.predict_ridge(phi), None),
+            Decoder::FrameMlp => (self.predict_frame_mlp(phi), None),
+        }
     }
 }
 

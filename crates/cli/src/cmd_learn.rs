@@ -1,0 +1,358 @@
+//! `mpeg4face synth` and `mpeg4face train-mapper` (paper §IV, issue 6): write a synthetic training
+//! corpus (FAP streams with exact ground truth, their 2-D landmark tracks under random cameras, Φ and
+//! Ψ as CSV), and train the camera-free landmark → FAP mapper on it with a training report (Tables II
+//! and III, held-out errors per FAP group for every decoder, measured in the same run).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use learn::apply::HeldoutScore;
+use learn::corpus::{self, CorpusSpec, Recording};
+use learn::dataset::View;
+use learn::mapper::MapperConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::exit::user;
+
+fn data_dir(arg: &Option<PathBuf>) -> PathBuf {
+    if let Some(d) = arg {
+        return d.clone();
+    }
+    if let Ok(d) = std::env::var("MPEG4FACE_DATA") {
+        return PathBuf::from(d);
+    }
+    for c in ["../shared/data", "shared/data", "../../shared/data"] {
+        if Path::new(c).join("models3d").is_dir() {
+            return PathBuf::from(c);
+        }
+    }
+    PathBuf::from("../shared/data")
+}
+
+fn bar(len: u64, msg: &str) -> ProgressBar {
+    let b = ProgressBar::new(len);
+    if let Ok(s) = ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {elapsed} eta {eta}") {
+        b.set_style(s.progress_chars("=> "));
+    }
+    b.set_message(msg.to_string());
+    b
+}
+
+/// Write a synthetic training corpus for `train-mapper`.
+#[derive(clap::Args, Debug)]
+pub struct SynthArgs {
+    /// Output folder (created).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Synthetic performances (each on the next subject, under its own random camera).
+    #[arg(long, default_value_t = 24)]
+    pub sequences: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Seconds per synthetic performance.
+    #[arg(long, default_value_t = 12.0)]
+    pub seconds: f32,
+    /// Subjects, comma-separated (arkit, james, canonical).
+    #[arg(long, default_value = "arkit,james,canonical")]
+    pub subjects: String,
+    /// How many times to also play each real Xface .fap stream (0 = none).
+    #[arg(long, default_value_t = 1)]
+    pub xface: usize,
+    /// Largest camera yaw in degrees (pitch up to 0.6 of it).
+    #[arg(long, default_value_t = 30.0)]
+    pub max_angle: f32,
+    /// Landmark noise σ as a fraction of the outer-eye-corner distance.
+    #[arg(long, default_value_t = 0.0125)]
+    pub noise: f32,
+    /// Also render the first recording to DIR/<name>.mp4 on its subject.
+    #[arg(long)]
+    pub render: bool,
+    /// The shared data folder (models3d/..., fap/xface/...).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+}
+
+/// One recording's files, as listed in `corpus.json`.
+#[derive(Serialize, Deserialize)]
+struct Entry {
+    name: String,
+    subject: String,
+    view: View,
+    fap: String,
+    track: String,
+    phi: String,
+    psi: String,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Manifest {
+    format: String,
+    spec: CorpusSpec,
+    recordings: Vec<Entry>,
+}
+
+const MANIFEST_FORMAT: &str = "mpeg4face-learn-corpus-1";
+
+fn csv(m: &nalgebra::DMatrix<f64>, header: &[String]) -> String {
+    let mut s = header.join(",");
+    s.push('\n');
+    for r in m.row_iter() {
+        let row: Vec<String> = r.iter().map(|v| format!("{v:.6}")).collect();
+        s.push_str(&row.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
+    let data = data_dir(&a.data);
+    let spec = CorpusSpec {
+        subjects: a.subjects.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+        sequences: a.sequences,
+        seconds: a.seconds,
+        xface_repeats: a.xface,
+        max_angle_deg: a.max_angle,
+        noise_iod: a.noise,
+        seed: a.seed,
+    };
+    if !(a.noise >= 0.0 && a.max_angle >= 0.0 && a.seconds > 0.0) {
+        return Err(user("--noise and --max-angle must be ≥ 0 and --seconds > 0"));
+    }
+    std::fs::create_dir_all(&a.output).with_context(|| format!("creating {}", a.output.display()))?;
+    let total = spec.sequences + 8 * spec.xface_repeats;
+    let pb = bar(total as u64, "synthesising");
+    let recs = corpus::build_corpus(&spec, &data, &|d, _| pb.set_position(d as u64))
+        .map_err(|e| user(format!("data folder {}: {e}", data.display())))?;
+    pb.finish_and_clear();
+    let faps: Vec<String> = corpus::paper_fap_numbers().iter().map(|n| format!("fap{n}")).collect();
+    let phi_head: Vec<String> = (0..learn::features::PHI_LEN).map(|i| format!("phi{i}")).collect();
+    let mut entries = Vec::new();
+    for r in &recs {
+        let base = |ext: &str| format!("{}.{ext}", r.name);
+        let e = Entry {
+            name: r.name.clone(),
+            subject: r.subject.clone(),
+            view: r.view,
+            fap: base("fap"),
+            track: base("track.json"),
+            phi: base("phi.csv"),
+            psi: base("psi.csv"),
+        };
+        fba::fapfile::write(&a.output.join(&e.fap), &r.faps, fba::Dialect::Mpeg4)?;
+        fba::write_atomic(&a.output.join(&e.track), serde_json::to_string(&r.to_track())?.as_bytes())?;
+        let ts = r.training_sequence()?;
+        fba::write_atomic(&a.output.join(&e.phi), csv(&ts.phi, &phi_head).as_bytes())?;
+        fba::write_atomic(&a.output.join(&e.psi), csv(&ts.psi, &faps).as_bytes())?;
+        entries.push(e);
+    }
+    let manifest = Manifest { format: MANIFEST_FORMAT.into(), spec, recordings: entries };
+    fba::write_atomic(&a.output.join("corpus.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    let frames: usize = recs.iter().map(|r| r.faps.frames.len()).sum();
+    println!("{} recordings, {frames} frames → {}", recs.len(), a.output.display());
+    if a.render {
+        if let Some(r) = recs.first() {
+            let model = animate::FaceModel::load(&r.subject.parse().map_err(user)?, &data)?;
+            let engine = animate::FapEngine::new(&model);
+            let out = a.output.join(format!("{}.mp4", r.name));
+            let opts = animate::RenderOptions { width: 384, height: 384, ..Default::default() };
+            animate::player::play_to_video(&model, &engine, &r.faps, opts, &out)
+                .with_context(|| format!("rendering {}", out.display()))?;
+            println!("rendered {}", out.display());
+        }
+    }
+    Ok(())
+}
+
+/// Train the camera-free landmark → FAP mapper on a corpus from `synth`.
+#[derive(clap::Args, Debug)]
+pub struct TrainMapperArgs {
+    /// Folder written by `mpeg4face synth`.
+    pub data_dir: PathBuf,
+    /// Output mapper (JSON).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// ISODATA's C (expected number of states).
+    #[arg(long, default_value_t = 29)]
+    pub states: usize,
+    /// Hidden units of each state's MLP.
+    #[arg(long, default_value_t = 30)]
+    pub hidden: usize,
+    /// Hold out every k-th recording for the held-out scores (decoder choice and report).
+    #[arg(long, default_value_t = 5)]
+    pub holdout_every: usize,
+    /// Hold out every recording of this subject instead (leave-one-subject-out).
+    #[arg(long)]
+    pub holdout_subject: Option<String>,
+    /// After choosing the decoder on the held-out part, retrain on every recording.
+    #[arg(long)]
+    pub final_all: bool,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Model head pose (48–50) and eyeball rotations in the states too, as the paper does, instead
+    /// of regressing them globally.
+    #[arg(long)]
+    pub pose_in_states: bool,
+    /// Also write the full report as JSON here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+fn load_corpus(dir: &Path) -> anyhow::Result<Vec<Recording>> {
+    let mpath = dir.join("corpus.json");
+    let text = std::fs::read_to_string(&mpath).map_err(|e| user(format!("{}: {e}", mpath.display())))?;
+    let m: Manifest = serde_json::from_str(&text).map_err(|e| user(format!("{}: {e}", mpath.display())))?;
+    if m.format != MANIFEST_FORMAT {
+        return Err(user(format!(
+            "{}: format {:?}, expected {MANIFEST_FORMAT:?}",
+            mpath.display(),
+            m.format
+        )));
+    }
+    let pb = bar(m.recordings.len() as u64, "reading corpus");
+    let mut out = Vec::new();
+    for e in m.recordings {
+        let (faps, _) = fba::fapfile::read(&dir.join(&e.fap), Default::default())
+            .map_err(|err| user(format!("{}: {err}", dir.join(&e.fap).display())))?;
+        let tpath = dir.join(&e.track);
+        let ttext =
+            std::fs::read_to_string(&tpath).map_err(|err| user(format!("{}: {err}", tpath.display())))?;
+        let track: track::tracker::Track =
+            serde_json::from_str(&ttext).map_err(|err| user(format!("{}: {err}", tpath.display())))?;
+        let landmarks: Vec<Vec<track::Point2>> = track
+            .frames
+            .into_iter()
+            .enumerate()
+            .map(|(i, f)| {
+                f.landmarks.ok_or_else(|| user(format!("{}: frame {i} has no landmarks", tpath.display())))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        if landmarks.len() != faps.frames.len() {
+            return Err(user(format!(
+                "{}: {} frames but {} has {}",
+                tpath.display(),
+                landmarks.len(),
+                e.fap,
+                faps.frames.len()
+            )));
+        }
+        out.push(Recording { name: e.name, subject: e.subject, view: e.view, faps, landmarks });
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    Ok(out)
+}
+
+const GROUPS: [(u8, &str); 6] = [
+    (2, "jaw,chin,inner lips"),
+    (3, "eyelids"),
+    (4, "eyebrows"),
+    (5, "cheeks"),
+    (8, "outer lips"),
+    (7, "head"),
+];
+
+fn print_scores(scores: &[HeldoutScore]) {
+    print!("{:<14}{:>7}{:>12}", "decoder", "nMAE", "transl MAE");
+    for (_, g) in GROUPS {
+        print!("{:>21}", g);
+    }
+    println!();
+    for s in scores {
+        print!("{:<14}{:>7.3}{:>12.1}", s.decoder.name(), s.nmae, s.mae_translation);
+        for (g, _) in GROUPS {
+            let v = s.mae_by_group.iter().find(|x| x.0 == g).map_or(f64::NAN, |x| x.1);
+            if g == 7 {
+                print!("{:>21}", format!("{:.2}°", s.head_degrees));
+            } else {
+                print!("{:>21}", format!("{v:.1} ({:.1}%)", v / 1024.0 * 100.0));
+            }
+        }
+        println!();
+    }
+}
+
+pub fn run_train(a: &TrainMapperArgs) -> anyhow::Result<()> {
+    let recs = load_corpus(&a.data_dir)?;
+    let (train, held): (Vec<Recording>, Vec<Recording>) = match &a.holdout_subject {
+        Some(s) => recs.into_iter().partition(|r| &r.subject != s),
+        None => {
+            let k = a.holdout_every.max(2);
+            let (tr, ho): (Vec<_>, Vec<_>) = recs.into_iter().enumerate().partition(|(i, _)| i % k != k - 1);
+            (tr.into_iter().map(|x| x.1).collect(), ho.into_iter().map(|x| x.1).collect())
+        }
+    };
+    if train.is_empty() || held.is_empty() {
+        return Err(user(format!(
+            "{}: need recordings both to train on and to hold out ({} / {})",
+            a.data_dir.display(),
+            train.len(),
+            held.len()
+        )));
+    }
+    let mut cfg = MapperConfig { hidden: a.hidden, seed: a.seed, ..Default::default() };
+    if !a.pose_in_states {
+        cfg.global_columns = corpus::pose_and_gaze_columns();
+    }
+    cfg.isodata.expected = a.states;
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let stages = ["features", "training", "held-out", "tables"];
+    let pb = bar(stages.len() as u64, "training");
+    let t0 = std::time::Instant::now();
+    let cs: Vec<usize> = [5, 10, 15, 20, 29, 40].into_iter().collect();
+    let (mut tm, rep) = learn::corpus::train_track_mapper(&train, &held, &cfg, &cs, &command, &|s| {
+        pb.set_message(s.to_string());
+        pb.inc(1);
+    })?;
+    pb.finish_and_clear();
+    println!(
+        "trained on {} recordings ({} frames, subjects {}), held out {}, in {:.1} s",
+        train.len(),
+        rep.summary.frames,
+        rep.summary.subjects.join(", "),
+        held.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    println!(
+        "ISODATA C={} → {} states; ErrorSquare {:.4}; perplexity train {:.3}, held-out {:.3}; PCA keeps {:.1}% of Φ variance",
+        a.states,
+        rep.summary.states,
+        rep.summary.error_square,
+        rep.summary.perplexity_train,
+        rep.summary.perplexity_heldout,
+        100.0 * rep.pca_variance_kept
+    );
+    println!("\nTable II / III (ISODATA on training Ψ; HMM perplexity, eq. 11, on held-out Ψ):");
+    println!("{:>6}{:>10}{:>14}{:>14}", "C", "clusters", "ErrorSquare", "perplexity");
+    for r in &rep.table {
+        println!("{:>6}{:>10}{:>14.4}{:>14.3}", r.expected, r.clusters, r.error_square, r.perplexity_heldout);
+    }
+    println!(
+        "\nHeld-out error per decoder (nMAE: MAE / SD of the true FAP, mean over FAPs; translations: MAE in \
+         FAP units = FAPU/1024, and in % of the FAPU distance; head: MAE in degrees; eyeball rotations \
+         23–26 are not output):"
+    );
+    print_scores(&rep.summary.heldout);
+    println!(
+        "\nchosen: {} (smoothing σ = {} frames, neutral anchoring {})",
+        tm.decoder, rep.post.smooth_sigma_frames, rep.post.anchor_neutral
+    );
+    if a.final_all {
+        let all: Vec<Recording> = train.iter().chain(&held).cloned().collect();
+        let tr: Vec<_> = all.iter().map(|r| r.training_sequence()).collect::<Result<_, _>>()?;
+        let (m, r2) = learn::mapper::Mapper::train(&tr, &cfg).context("retraining on every recording")?;
+        tm.mapper = m;
+        tm.summary.sequences = all.len();
+        tm.summary.frames = r2.frames;
+        tm.summary.states = r2.states;
+        tm.summary.error_square = r2.error_square;
+        tm.summary.perplexity_train = r2.perplexity_train;
+        println!("retrained on all {} recordings: {} states", all.len(), r2.states);
+    }
+    tm.save(&a.output)?;
+    println!("wrote {}", a.output.display());
+    if let Some(p) = &a.report {
+        fba::write_atomic(p, serde_json::to_string_pretty(&rep)?.as_bytes())?;
+    }
+    Ok(())
+}

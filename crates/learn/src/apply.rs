@@ -1,0 +1,454 @@
+//! The shippable 2-D → FAP mapper (paper §IV applied): a versioned file holding a trained
+//! [`Mapper`], the configuration it was trained with, what training measured, and which decoder
+//! measured best on held-out sequences. [`TrackMapper::map_track`] turns a landmark track from
+//! `mpeg4face track` into the paper's 51 FAPs without a camera.
+//!
+//! Φ is computed against one frame of the track taken as the subject's neutral face (given, or the
+//! most typical closed-mouth open-eyed frame by [`recon::select_neutral`]), so the FAPs, head pose
+//! included, are relative to that frame: it maps to ≈ 0. Frames without landmarks carry no FAP
+//! values; each run of consecutive tracked frames is decoded as one sequence.
+//!
+//! The built-in model ([`TrackMapper::builtin`], `models/track-mapper.json`) is reproducible with
+//! `mpeg4face train-mapper` (the exact command is stored in the file, `summary.command`).
+
+use std::path::Path;
+
+use fba::{FapFrame, FapSequence};
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+use track::Point2;
+
+use crate::error::LearnError;
+use crate::features::{track_phi, PHI_LEN};
+use crate::mapper::{Decoder, Mapper, MapperConfig};
+
+/// The `format` field of a track-mapper file.
+pub const FORMAT: &str = "mpeg4face-track-mapper";
+/// Bumped whenever Φ, Ψ or the serialised mapper change meaning.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Eyeball rotations: not observable without irises.
+pub const UNOBSERVABLE: [u8; 4] = [23, 24, 25, 26];
+
+const BUILTIN: &[u8] = include_bytes!("../models/track-mapper.json");
+
+/// One decoder's score on held-out sequences (the eyeball rotations 23–26 are left out: not
+/// observable).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct HeldoutScore {
+    pub decoder: Decoder,
+    /// Mean over FAPs of MAE / standard deviation of the true FAP: the decoder is chosen on this.
+    pub nmae: f64,
+    /// Mean absolute error of the translational FAPs (FAP units: FAPU / 1024).
+    pub mae_translation: f64,
+    /// Mean absolute error of the head rotations 48–50 in degrees.
+    pub head_degrees: f64,
+    /// Mean absolute error per FAP group (group number, FAP units; group 7, head, in AU = 1e-5 rad).
+    pub mae_by_group: Vec<(u8, f64)>,
+}
+
+/// What training measured, kept with the model.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct TrainingSummary {
+    /// The command that reproduces this model.
+    pub command: String,
+    pub sequences: usize,
+    pub frames: usize,
+    pub subjects: Vec<String>,
+    pub states: usize,
+    pub error_square: f64,
+    pub perplexity_train: f64,
+    pub perplexity_heldout: f64,
+    /// Every decoder on the held-out sequences (other subjects' shapes, cameras and performances).
+    pub heldout: Vec<HeldoutScore>,
+}
+
+/// Output smoothing and neutral anchoring, chosen on held-out data at training time.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct PostProcess {
+    /// Gaussian smoothing over time, σ in frames (0 = none).
+    pub smooth_sigma_frames: f64,
+    /// Subtract the decoder's output for Φ = 0 (the neutral frame's own Φ) so the neutral frame
+    /// maps to exactly zero.
+    pub anchor_neutral: bool,
+}
+
+impl Default for PostProcess {
+    fn default() -> Self {
+        PostProcess { smooth_sigma_frames: 0.0, anchor_neutral: false }
+    }
+}
+
+/// A trained, versioned mapper from landmark tracks to FAPs.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrackMapper {
+    pub format: String,
+    pub version: u32,
+    /// FAP numbers of the output columns (the paper's 51).
+    pub faps: Vec<u8>,
+    /// FAPs the mapper does not output because Φ carries no information on them (eyeball rotations
+    /// 23–26: Φ uses eye-contour centres, not irises). They stay unset in every frame.
+    pub unobservable: Vec<u8>,
+    /// The decoder [`TrackMapper::map_track`] uses.
+    pub decoder: Decoder,
+    pub post: PostProcess,
+    pub config: MapperConfig,
+    pub summary: TrainingSummary,
+    pub mapper: Mapper,
+}
+
+/// The FAPs of a track.
+#[derive(Clone, Debug)]
+pub struct Mapped {
+    /// One frame per track frame, at the track's frame rate; frames without landmarks are empty.
+    pub faps: FapSequence,
+    pub neutral_frame: usize,
+    pub decoder: String,
+    /// Viterbi state per frame (`None` without landmarks or for decoders without states).
+    pub states: Vec<Option<usize>>,
+}
+
+fn gaussian_smooth(m: &DMatrix<f64>, sigma: f64) -> DMatrix<f64> {
+    if sigma <= 0.0 || m.nrows() < 2 {
+        return m.clone();
+    }
+    let r = (3.0 * sigma).ceil() as isize;
+    let w: Vec<f64> = (-r..=r).map(|k| (-(k * k) as f64 / (2.0 * sigma * sigma)).exp()).collect();
+    let n = m.nrows() as isize;
+    DMatrix::from_fn(m.nrows(), m.ncols(), |t, c| {
+        let (mut s, mut ws) = (0.0, 0.0);
+        for (j, k) in (-r..=r).enumerate() {
+            let u = t as isize + k;
+            if (0..n).contains(&u) {
+                s += w[j] * m[(u as usize, c)];
+                ws += w[j];
+            }
+        }
+        s / ws
+    })
+}
+
+impl TrackMapper {
+    /// Wrap a trained mapper.
+    pub fn new(
+        mapper: Mapper,
+        config: MapperConfig,
+        decoder: Decoder,
+        post: PostProcess,
+        summary: TrainingSummary,
+    ) -> TrackMapper {
+        TrackMapper {
+            format: FORMAT.into(),
+            version: FORMAT_VERSION,
+            faps: fba::fap::paper_faps().map(|d| d.number).collect(),
+            unobservable: UNOBSERVABLE.to_vec(),
+            decoder,
+            post,
+            config,
+            summary,
+            mapper,
+        }
+    }
+
+    /// The model shipped with the project.
+    pub fn builtin() -> Result<TrackMapper, LearnError> {
+        Self::from_bytes(BUILTIN, Path::new("<builtin>/crates/learn/models/track-mapper.json"))
+    }
+
+    /// Read a mapper file (JSON), checking its format, version and shapes.
+    pub fn load(path: &Path) -> Result<TrackMapper, LearnError> {
+        let bytes = std::fs::read(path).map_err(|source| LearnError::Io { path: path.into(), source })?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    fn from_bytes(bytes: &[u8], path: &Path) -> Result<TrackMapper, LearnError> {
+        let corrupt = |reason: String| LearnError::Corrupt { path: path.into(), reason };
+        let value: serde_json::Value =
+            serde_json::from_slice(bytes).map_err(|e| corrupt(format!("not JSON: {e}")))?;
+        match value.get("format").and_then(|f| f.as_str()) {
+            Some(FORMAT) => {}
+            Some(other) => return Err(corrupt(format!("format is {other:?}, expected {FORMAT:?}"))),
+            None => return Err(corrupt(format!("no \"format\": {FORMAT:?} field"))),
+        }
+        let version = value
+            .get("version")
+            .and_then(|v| v.as_u64())
+            .ok_or_else(|| corrupt("no numeric \"version\" field".into()))?;
+        if version != FORMAT_VERSION as u64 {
+            return Err(LearnError::Version {
+                path: path.into(),
+                found: version.min(u32::MAX as u64) as u32,
+                expected: FORMAT_VERSION,
+            });
+        }
+        let m: TrackMapper = serde_json::from_value(value).map_err(|e| corrupt(e.to_string()))?;
+        m.validate().map_err(corrupt)?;
+        Ok(m)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let m = &self.mapper;
+        let f = self.faps.len();
+        let s = m.hmm.means.len();
+        let k = m.phi_pca.nrows();
+        let checks = [
+            (m.phi_mean.len() == PHI_LEN, format!("Φ has {} values, expected {PHI_LEN}", m.phi_mean.len())),
+            (m.phi_pca.ncols() == PHI_LEN, "PCA basis does not match Φ".into()),
+            (m.psi_mean.len() == f && m.psi_std.len() == f, format!("Ψ statistics do not have {f} FAPs")),
+            (s > 0, "no states".into()),
+            (
+                m.state_mlps.len() == s
+                    && m.state_regressions.len() == s
+                    && m.log_state_prior.len() == s
+                    && m.hmm.log_start.len() == s
+                    && m.hmm.log_trans.len() == s
+                    && m.hmm.log_trans.iter().all(|r| r.len() == s)
+                    && m.hmm.vars.len() == s,
+                format!("{s} states but per-state parts of other sizes"),
+            ),
+            (
+                m.state_regressions.iter().chain([&m.global_regression]).all(|r| r.w.shape() == (f, k + 1)),
+                "regression shapes do not match".into(),
+            ),
+            (
+                m.hmm.means.iter().chain(&m.hmm.vars).all(|v| v.len() == f),
+                "state Gaussians of wrong size".into(),
+            ),
+            (self.faps.iter().all(|&n| fba::fap_def(n).is_some()), "unknown FAP number in \"faps\"".into()),
+        ];
+        for (ok, why) in checks {
+            if !ok {
+                return Err(why);
+            }
+        }
+        let finite = m
+            .phi_mean
+            .iter()
+            .chain(m.phi_pca.iter())
+            .chain(&m.psi_mean)
+            .chain(&m.psi_std)
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err("non-finite numbers in the model".into());
+        }
+        Ok(())
+    }
+
+    /// Write the mapper as JSON, atomically.
+    pub fn save(&self, path: &Path) -> Result<(), LearnError> {
+        let text =
+            serde_json::to_vec(self).map_err(|e| LearnError::Data(format!("serialising the mapper: {e}")))?;
+        fba::write_atomic(path, &text)?;
+        Ok(())
+    }
+
+    /// FAPs of every frame of a track. `neutral`: the frame taken as the neutral face, or `None` to
+    /// choose the most typical closed-mouth, open-eyed frame.
+    pub fn map_track(
+        &self,
+        track: &track::tracker::Track,
+        neutral: Option<usize>,
+    ) -> Result<Mapped, LearnError> {
+        if !(track.fps.is_finite() && track.fps > 0.0) {
+            return Err(LearnError::Track(format!("frame rate {} is not a positive number", track.fps)));
+        }
+        let frames: Vec<Option<&[Point2]>> = track.frames.iter().map(|f| f.landmarks.as_deref()).collect();
+        self.map_landmarks(&frames, track.fps as f32, neutral)
+    }
+
+    /// [`TrackMapper::map_track`] on bare landmark frames (68 points each, pixels).
+    pub fn map_landmarks(
+        &self,
+        frames: &[Option<&[Point2]>],
+        fps: f32,
+        neutral: Option<usize>,
+    ) -> Result<Mapped, LearnError> {
+        for (i, f) in frames.iter().enumerate() {
+            if let Some(p) = f {
+                if p.len() != 68 {
+                    return Err(LearnError::Track(format!("frame {i}: {} landmarks, expected 68", p.len())));
+                }
+            }
+        }
+        let neutral_frame = match neutral {
+            Some(n) => n,
+            None => {
+                let lm: Vec<Option<track::Landmarks68>> =
+                    frames.iter().map(|f| f.map(|p| track::Landmarks68 { points: p.to_vec() })).collect();
+                let refs: Vec<Option<&track::Landmarks68>> = lm.iter().map(|l| l.as_ref()).collect();
+                recon::select_neutral(&refs)
+                    .ok_or_else(|| LearnError::Track("no frame has a usable face".into()))?
+                    .frame
+            }
+        };
+        let phi = track_phi(frames, neutral_frame).map_err(LearnError::Track)?;
+        let d = PHI_LEN;
+        let anchor: Option<Vec<f64>> = self.post.anchor_neutral.then(|| {
+            let (z, _) = self.mapper.run(self.decoder, &DMatrix::zeros(1, d));
+            z.row(0).iter().copied().collect()
+        });
+        let mut faps = FapSequence::new(format!("mapped-{}", self.decoder), fps);
+        faps.frames = vec![FapFrame::default(); frames.len()];
+        let mut states = vec![None; frames.len()];
+        let mut t = 0;
+        while t < phi.len() {
+            if phi[t].is_none() {
+                t += 1;
+                continue;
+            }
+            let start = t;
+            while t < phi.len() && phi[t].is_some() {
+                t += 1;
+            }
+            let seg = DMatrix::from_fn(t - start, d, |r, c| phi[start + r].as_ref().map_or(0.0, |v| v[c]));
+            let (mut z, path) = self.mapper.run(self.decoder, &seg);
+            if let Some(a) = &anchor {
+                for mut row in z.row_iter_mut() {
+                    for (v, a) in row.iter_mut().zip(a) {
+                        *v -= a;
+                    }
+                }
+            }
+            let z = gaussian_smooth(&z, self.post.smooth_sigma_frames);
+            for r in 0..z.nrows() {
+                let frame = &mut faps.frames[start + r];
+                for (c, &n) in self.faps.iter().enumerate() {
+                    if self.unobservable.contains(&n) {
+                        continue;
+                    }
+                    let lim = fba::fap_def(n).and_then(|d| d.max_abs()).unwrap_or(f32::INFINITY);
+                    frame.set(n, (z[(r, c)] as f32).clamp(-lim, lim).round());
+                }
+                states[start + r] = path.as_ref().map(|p| p[r]);
+            }
+        }
+        Ok(Mapped { faps, neutral_frame, decoder: self.decoder.to_string(), states })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::corpus::{neutral_start, Recording};
+    use crate::dataset::{Subject, View};
+    use crate::synth::{generate, PerformanceSpec};
+
+    fn data() -> std::path::PathBuf {
+        std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
+    }
+
+    #[test]
+    fn builtin_maps_an_unseen_camera_shape_and_performance_within_its_measured_error() {
+        let tm = TrackMapper::builtin().unwrap();
+        assert_eq!(tm.faps.len(), 51);
+        // A performance seed, camera and shape variation no training recording used.
+        let perf = neutral_start(&generate(&PerformanceSpec {
+            seconds: 8.0,
+            seed: 987_654_321,
+            ..Default::default()
+        }));
+        let view = View {
+            focal_px: 1300.0,
+            eye_distance_px: 110.0,
+            yaw_deg: -22.0,
+            pitch_deg: 12.0,
+            shape_scale: [1.06, 0.95, 1.03],
+            noise_px: 0.0125 * 110.0,
+        };
+        let subject = Subject::arkit(&data()).unwrap();
+        let landmarks = subject.observe(&perf, &view, 77).into_iter().map(|mut l| {
+            l.truncate(68);
+            l
+        });
+        let rec = Recording {
+            name: "unseen".into(),
+            subject: "arkit".into(),
+            view,
+            landmarks: landmarks.collect(),
+            faps: perf,
+        };
+        let mut track = rec.to_track();
+        // A lost frame carries no FAPs and does not disturb the others.
+        track.frames[50].landmarks = None;
+        let m = tm.map_track(&track, Some(0)).unwrap();
+        assert_eq!(m.faps.frames.len(), track.frames.len());
+        assert_eq!(m.faps.frames[50].present().count(), 0);
+        assert_eq!(m.faps.fps, 25.0);
+        let truth = rec.psi();
+        let pred = DMatrix::from_fn(truth.nrows(), truth.ncols(), |t, c| {
+            m.faps.frames[t].get(tm.faps[c]).map_or(truth[(t, c)], |v| v as f64)
+        });
+        let s = crate::corpus::score(tm.decoder, &[(pred.clone(), truth.clone())]);
+        let zero = crate::corpus::score(tm.decoder, &[(DMatrix::zeros(truth.nrows(), truth.ncols()), truth)]);
+        let neutral_max = pred.row(0).iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let jerk = (1..pred.nrows() - 1)
+            .filter(|&t| !(49..=51).contains(&t))
+            .map(|t| (pred[(t + 1, 0)] - 2.0 * pred[(t, 0)] + pred[(t - 1, 0)]).abs())
+            .fold(0.0f64, f64::max);
+        println!(
+            "translations MAE {:.1} FAP units (all-zero {:.1}), head {:.2}° (all-zero {:.2}°), nMAE {:.3}, \
+             neutral frame max |FAP| {neutral_max:.0}, largest open_jaw 2nd difference {jerk:.0}",
+            s.mae_translation, zero.mae_translation, s.head_degrees, zero.head_degrees, s.nmae
+        );
+        assert!(s.mae_translation < GATE_TRANSLATION, "{s:?}");
+        assert!(s.head_degrees < GATE_HEAD_DEGREES, "{s:?}");
+        assert!(s.head_degrees < 0.5 * zero.head_degrees);
+        assert!(neutral_max < GATE_NEUTRAL, "the neutral frame maps near zero: {neutral_max}");
+        assert!(m.faps.frames[10].get(23).is_none(), "eyeball rotations are not output");
+    }
+
+    // Gates: the built-in model's measured errors on this recording, with margin (see the report).
+    const GATE_TRANSLATION: f64 = 30.0;
+    const GATE_HEAD_DEGREES: f64 = 1.8;
+    const GATE_NEUTRAL: f64 = 2500.0;
+
+    #[test]
+    fn load_names_the_file_and_refuses_other_versions_and_corrupt_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let tm = TrackMapper::builtin().unwrap();
+        let good = dir.path().join("m.json");
+        tm.save(&good).unwrap();
+        let back = TrackMapper::load(&good).unwrap();
+        assert_eq!(back.decoder, tm.decoder);
+        assert_eq!(back.mapper.psi_mean, tm.mapper.psi_mean);
+
+        let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&good).unwrap()).unwrap();
+        v["version"] = serde_json::json!(FORMAT_VERSION + 98);
+        let other = dir.path().join("old.json");
+        std::fs::write(&other, serde_json::to_vec(&v).unwrap()).unwrap();
+        let e = TrackMapper::load(&other).unwrap_err().to_string();
+        assert!(e.contains("old.json") && e.contains(&format!("version {}", FORMAT_VERSION + 98)), "{e}");
+        assert!(e.contains(&format!("this is version {FORMAT_VERSION}")), "{e}");
+
+        let trunc = dir.path().join("trunc.json");
+        let bytes = std::fs::read(&good).unwrap();
+        std::fs::write(&trunc, &bytes[..bytes.len() / 2]).unwrap();
+        let e = TrackMapper::load(&trunc).unwrap_err().to_string();
+        assert!(e.contains("trunc.json") && e.contains("not JSON"), "{e}");
+
+        v["version"] = serde_json::json!(FORMAT_VERSION);
+        v["mapper"]["psi_mean"] = serde_json::json!([1.0, 2.0]);
+        let bad = dir.path().join("bad.json");
+        std::fs::write(&bad, serde_json::to_vec(&v).unwrap()).unwrap();
+        let e = TrackMapper::load(&bad).unwrap_err().to_string();
+        assert!(e.contains("bad.json") && e.contains("51 FAPs"), "{e}");
+
+        let e = TrackMapper::load(&dir.path().join("missing.json")).unwrap_err().to_string();
+        assert!(e.contains("missing.json"), "{e}");
+        std::fs::write(dir.path().join("x.json"), b"{\"format\": \"something else\"}").unwrap();
+        let e = TrackMapper::load(&dir.path().join("x.json")).unwrap_err().to_string();
+        assert!(e.contains("something else"), "{e}");
+    }
+
+    #[test]
+    fn bad_tracks_are_clear_errors() {
+        let tm = TrackMapper::builtin().unwrap();
+        let pts: Vec<Point2> = vec![[1.0, 2.0]; 30];
+        let e = tm.map_landmarks(&[Some(&pts)], 25.0, None).unwrap_err().to_string();
+        assert!(e.contains("frame 0") && e.contains("68"), "{e}");
+        let e = tm.map_landmarks(&[None, None], 25.0, None).unwrap_err().to_string();
+        assert!(e.contains("no frame"), "{e}");
+        let e = tm.map_landmarks(&[None], 25.0, Some(3)).unwrap_err().to_string();
+        assert!(e.contains("neutral frame 3"), "{e}");
+    }
+}

@@ -1,0 +1,466 @@
+//! Training and evaluation corpora for the track mapper (issue 6): synthetic performances
+//! ([`crate::synth`]) and the real Xface `.fap` streams, played on several subjects
+//! ([`crate::dataset::Subject`]), seen by random cameras with tracker-level landmark noise, as
+//! landmark tracks whose frame 0 is the neutral face. Φ is computed from those tracks exactly as
+//! [`crate::apply::TrackMapper::map_landmarks`] computes it at run time.
+//!
+//! Also here: training a [`TrackMapper`] with a held-out split chosen to be honest (the held-out
+//! recordings use their own performances, cameras and subject shapes), and the paper's tables
+//! (Table II: ErrorSquare against the number of clusters; Table III: held-out perplexity against the
+//! number of states).
+
+use std::path::Path;
+
+use fba::{FapFrame, FapSequence};
+use nalgebra::DMatrix;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use track::Point2;
+
+use crate::apply::{HeldoutScore, PostProcess, TrackMapper, TrainingSummary};
+use crate::dataset::{Subject, View};
+use crate::error::LearnError;
+use crate::features::track_phi;
+use crate::hmm::GaussianHmm;
+use crate::isodata::{error_square, isodata, IsodataParams};
+use crate::mapper::{Decoder, Mapper, MapperConfig, TrainingSequence};
+use crate::synth::{generate, PerformanceSpec};
+
+/// What a corpus contains.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CorpusSpec {
+    /// Subject names ([`crate::dataset::SUBJECTS`]); recordings cycle through them.
+    pub subjects: Vec<String>,
+    /// Synthetic performances.
+    pub sequences: usize,
+    pub seconds: f32,
+    /// Also play every Xface stream of `fap/xface` this many times (each on another subject/view).
+    pub xface_repeats: usize,
+    /// Largest camera yaw (pitch is 0.6 of it), degrees.
+    pub max_angle_deg: f32,
+    /// Landmark noise σ as a fraction of the outer-eye-corner distance.
+    pub noise_iod: f32,
+    pub seed: u64,
+}
+
+impl Default for CorpusSpec {
+    fn default() -> Self {
+        CorpusSpec {
+            subjects: crate::dataset::SUBJECTS.iter().map(|s| s.to_string()).collect(),
+            sequences: 24,
+            seconds: 12.0,
+            xface_repeats: 1,
+            max_angle_deg: 30.0,
+            noise_iod: 0.0125,
+            seed: 1,
+        }
+    }
+}
+
+/// One performance of one subject under one camera: ground-truth FAPs and the 2-D landmark track.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Recording {
+    pub name: String,
+    pub subject: String,
+    pub view: View,
+    /// The paper's 51 FAPs every frame; frame 0 is the neutral face.
+    pub faps: FapSequence,
+    /// 68 landmarks per frame, pixels.
+    pub landmarks: Vec<Vec<Point2>>,
+}
+
+/// The paper's 51 FAP numbers.
+pub fn paper_fap_numbers() -> Vec<u8> {
+    fba::fap::paper_faps().map(|d| d.number).collect()
+}
+
+/// A performance with every paper FAP in every frame (held values where a stream did not send one),
+/// starting from the neutral face: a zero frame, then the first half-second faded in.
+pub fn neutral_start(perf: &FapSequence) -> FapSequence {
+    let faps = paper_fap_numbers();
+    let curves: Vec<Vec<f32>> = faps.iter().map(|&n| perf.held_curve(n)).collect();
+    let ramp = (perf.fps * 0.5).round().max(1.0) as usize;
+    let mut out = FapSequence::new(perf.name.clone(), perf.fps);
+    out.frames.push({
+        let mut f = FapFrame::default();
+        faps.iter().for_each(|&n| {
+            f.set(n, 0.0);
+        });
+        f
+    });
+    for (t, _) in perf.frames.iter().enumerate() {
+        let w = ((t + 1) as f32 / ramp as f32).min(1.0);
+        let mut f = FapFrame::default();
+        for (c, &n) in faps.iter().enumerate() {
+            f.set(n, (w * curves[c][t]).round());
+        }
+        out.frames.push(f);
+    }
+    out
+}
+
+impl Recording {
+    /// Ψ (T × 51) of the recording.
+    pub fn psi(&self) -> DMatrix<f64> {
+        let faps = paper_fap_numbers();
+        DMatrix::from_fn(self.faps.frames.len(), faps.len(), |t, c| {
+            self.faps.frames[t].get(faps[c]).unwrap_or(0.0) as f64
+        })
+    }
+
+    /// (Φ, Ψ) with frame 0 as the neutral frame, as the mapper sees it at run time.
+    pub fn training_sequence(&self) -> Result<TrainingSequence, LearnError> {
+        let frames: Vec<Option<&[Point2]>> = self.landmarks.iter().map(|l| Some(l.as_slice())).collect();
+        let phi = track_phi(&frames, 0).map_err(|e| LearnError::Data(format!("{}: {e}", self.name)))?;
+        let d = crate::features::PHI_LEN;
+        let mut m = DMatrix::zeros(phi.len(), d);
+        for (t, row) in phi.iter().enumerate() {
+            let row = row
+                .as_ref()
+                .ok_or_else(|| LearnError::Data(format!("{}: frame {t} cannot be aligned", self.name)))?;
+            for (c, v) in row.iter().enumerate() {
+                m[(t, c)] = *v;
+            }
+        }
+        Ok(TrainingSequence { phi: m, psi: self.psi() })
+    }
+
+    /// The landmarks as a `mpeg4face track` track (640 × 480 image).
+    pub fn to_track(&self) -> track::tracker::Track {
+        track::tracker::Track {
+            fps: self.faps.fps as f64,
+            width: 640,
+            height: 480,
+            method: "synthetic".into(),
+            model: format!("learn::corpus {} {}", self.subject, self.name),
+            frames: self
+                .landmarks
+                .iter()
+                .enumerate()
+                .map(|(i, l)| track::tracker::TrackFrame {
+                    index: i,
+                    time: i as f64 / self.faps.fps as f64,
+                    landmarks: Some(l.clone()),
+                    irises: None,
+                    face_box: None,
+                    confidence: 1.0,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// The real Xface streams (`fap/xface/*.fap` under `data`), sorted by name.
+pub fn xface_streams(data: &Path) -> Result<Vec<FapSequence>, LearnError> {
+    let dir = data.join("fap/xface");
+    let rd = std::fs::read_dir(&dir).map_err(|source| LearnError::Io { path: dir.clone(), source })?;
+    let mut paths: Vec<_> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "fap"))
+        .collect();
+    paths.sort();
+    paths
+        .iter()
+        .map(|p| {
+            let (mut s, _) = fba::fapfile::read(p, Default::default())?;
+            s.name = format!("xface-{}", p.file_stem().unwrap_or_default().to_string_lossy());
+            Ok(s)
+        })
+        .collect()
+}
+
+/// Build a corpus. `progress(done, total)` is called as recordings finish.
+pub fn build_corpus(
+    spec: &CorpusSpec,
+    data: &Path,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<Recording>, LearnError> {
+    if spec.subjects.is_empty() {
+        return Err(LearnError::Data("no subjects".into()));
+    }
+    let subjects: Vec<Subject> = spec
+        .subjects
+        .iter()
+        .map(|s| Subject::load(s, data).map_err(LearnError::Data))
+        .collect::<Result<_, _>>()?;
+    let mut perfs: Vec<FapSequence> = (0..spec.sequences)
+        .map(|k| {
+            let mut p = generate(&PerformanceSpec {
+                seconds: spec.seconds,
+                seed: spec.seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
+                ..Default::default()
+            });
+            p.name = format!("synth-{:03}", k);
+            p
+        })
+        .collect();
+    if spec.xface_repeats > 0 {
+        let xf = xface_streams(data)?;
+        for r in 0..spec.xface_repeats {
+            for s in &xf {
+                let mut s = s.clone();
+                s.name = format!("{}-{r}", s.name);
+                perfs.push(s);
+            }
+        }
+    }
+    let mut rng = StdRng::seed_from_u64(spec.seed ^ 0x5eed_cafe);
+    let jobs: Vec<(usize, FapSequence, View, u64)> = perfs
+        .into_iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let mut view = View::random(&mut rng, spec.max_angle_deg, 0.0);
+            view.noise_px = spec.noise_iod * view.eye_distance_px;
+            (k % subjects.len(), neutral_start(&p), view, rng.random())
+        })
+        .collect();
+    let total = jobs.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    Ok(jobs
+        .into_par_iter()
+        .map(|(s, faps, view, seed)| {
+            let subject = &subjects[s];
+            let landmarks = subject.observe(&faps, &view, seed).into_iter().map(|mut l| {
+                l.truncate(68);
+                l
+            });
+            let r = Recording {
+                name: format!("{}-{}", faps.name, subject.name),
+                subject: subject.name.clone(),
+                view,
+                landmarks: landmarks.collect(),
+                faps,
+            };
+            progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
+            r
+        })
+        .collect())
+}
+
+/// Errors of predictions against truth (see [`HeldoutScore`]).
+pub fn score(decoder: Decoder, pairs: &[(DMatrix<f64>, DMatrix<f64>)]) -> HeldoutScore {
+    let defs: Vec<&fba::FapDef> = fba::fap::paper_faps().collect();
+    let cols: Vec<usize> =
+        (0..defs.len()).filter(|&c| !crate::apply::UNOBSERVABLE.contains(&defs[c].number)).collect();
+    let f = defs.len();
+    let (mut abs, mut sum, mut sq) = (vec![0.0; f], vec![0.0; f], vec![0.0; f]);
+    let mut n = 0usize;
+    for (pred, truth) in pairs {
+        for t in 0..truth.nrows() {
+            for c in 0..f {
+                abs[c] += (pred[(t, c)] - truth[(t, c)]).abs();
+                sum[c] += truth[(t, c)];
+                sq[c] += truth[(t, c)] * truth[(t, c)];
+            }
+        }
+        n += truth.nrows();
+    }
+    let n = n.max(1) as f64;
+    let mae: Vec<f64> = abs.iter().map(|a| a / n).collect();
+    let sd: Vec<f64> = (0..f).map(|c| (sq[c] / n - (sum[c] / n).powi(2)).max(0.0).sqrt().max(1.0)).collect();
+    let mean_of = |cs: &[usize]| cs.iter().map(|&c| mae[c]).sum::<f64>() / cs.len().max(1) as f64;
+    let is_head = |c: usize| matches!(defs[c].number, 48..=50);
+    let translation: Vec<usize> = cols.iter().copied().filter(|&c| !is_head(c)).collect();
+    let head: Vec<usize> = cols.iter().copied().filter(|&c| is_head(c)).collect();
+    let mut groups: Vec<u8> = cols.iter().map(|&c| defs[c].group).collect();
+    groups.sort();
+    groups.dedup();
+    HeldoutScore {
+        decoder,
+        nmae: cols.iter().map(|&c| mae[c] / sd[c]).sum::<f64>() / cols.len() as f64,
+        mae_translation: mean_of(&translation),
+        head_degrees: mean_of(&head) * 1e-5f64.to_degrees(),
+        mae_by_group: groups
+            .into_iter()
+            .map(|g| (g, mean_of(&cols.iter().copied().filter(|&c| defs[c].group == g).collect::<Vec<_>>())))
+            .collect(),
+    }
+}
+
+/// Score a track mapper on recordings through its run-time path (landmarks in, FAPs out).
+pub fn evaluate(tm: &TrackMapper, recs: &[Recording]) -> Result<HeldoutScore, LearnError> {
+    let faps = paper_fap_numbers();
+    let pairs: Vec<(DMatrix<f64>, DMatrix<f64>)> = recs
+        .par_iter()
+        .map(|r| {
+            let frames: Vec<Option<&[Point2]>> = r.landmarks.iter().map(|l| Some(l.as_slice())).collect();
+            let m = tm.map_landmarks(&frames, r.faps.fps, Some(0))?;
+            let pred = DMatrix::from_fn(frames.len(), faps.len(), |t, c| {
+                m.faps.frames[t].get(faps[c]).unwrap_or(0.0) as f64
+            });
+            Ok((pred, r.psi()))
+        })
+        .collect::<Result<_, LearnError>>()?;
+    Ok(score(tm.decoder, &pairs))
+}
+
+/// Ψ columns of head pose (48–50) and eyeball rotations (23–26): the global columns of
+/// [`MapperConfig::global_columns`] when pose is separated from expression.
+pub fn pose_and_gaze_columns() -> Vec<usize> {
+    paper_fap_numbers()
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| matches!(n, 48..=50) || crate::apply::UNOBSERVABLE.contains(n))
+        .map(|(c, _)| c)
+        .collect()
+}
+
+/// One row of Table II / III.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StatesRow {
+    /// C asked of ISODATA.
+    pub expected: usize,
+    /// Clusters ISODATA returned.
+    pub clusters: usize,
+    /// ErrorSquare (eq. 6) on standardised Ψ.
+    pub error_square: f64,
+    /// Perplexity (eq. 11) of the EM-trained HMM on the held-out sequences.
+    pub perplexity_heldout: f64,
+}
+
+/// Tables II and III: ISODATA and the HMM for several C on the training Ψ, perplexity on held-out Ψ.
+pub fn states_table(
+    mapper: &Mapper,
+    cfg: &MapperConfig,
+    train: &[TrainingSequence],
+    heldout: &[TrainingSequence],
+    cs: &[usize],
+) -> Vec<StatesRow> {
+    let std = |s: &TrainingSequence| {
+        mapper.state_space(&DMatrix::from_fn(s.psi.nrows(), s.psi.ncols(), |t, f| {
+            (s.psi[(t, f)] - mapper.psi_mean[f]) / mapper.psi_std[f]
+        }))
+    };
+    let z_tr: Vec<DMatrix<f64>> = train.iter().map(std).collect();
+    let z_ho: Vec<DMatrix<f64>> = heldout.iter().map(std).collect();
+    let rows: usize = z_tr.iter().map(|z| z.nrows()).sum();
+    let f = z_tr.first().map_or(0, |z| z.ncols());
+    let mut all = DMatrix::zeros(rows, f);
+    let mut r = 0;
+    for z in &z_tr {
+        all.view_mut((r, 0), (z.nrows(), f)).copy_from(z);
+        r += z.nrows();
+    }
+    cs.par_iter()
+        .map(|&c| {
+            let cl = isodata(&all, &IsodataParams { expected: c, ..cfg.isodata.clone() });
+            let mut labels = Vec::new();
+            let mut off = 0;
+            for z in &z_tr {
+                labels.push(cl.labels[off..off + z.nrows()].to_vec());
+                off += z.nrows();
+            }
+            let mut hmm = GaussianHmm::from_labels(&z_tr, &labels, cl.centres.len(), 1e-3);
+            hmm.train_em(&z_tr, cfg.em_iterations, 1e-5);
+            StatesRow {
+                expected: c,
+                clusters: cl.centres.len(),
+                error_square: error_square(&all, &cl),
+                perplexity_heldout: hmm.perplexity(&z_ho),
+            }
+        })
+        .collect()
+}
+
+/// Everything a training run measured.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrainingReport {
+    pub summary: TrainingSummary,
+    pub post: PostProcess,
+    pub table: Vec<StatesRow>,
+    /// Held-out scores through the HMM path per frame too: (decoder, post-processing, score).
+    pub variants: Vec<(Decoder, PostProcess, HeldoutScore)>,
+    pub mlp_final_mse: Vec<f64>,
+    pub pca_variance_kept: f64,
+}
+
+/// Train a track mapper on `train`, pick the decoder and post-processing that score best on
+/// `heldout`, and measure the tables. `stage(name)` reports progress.
+pub fn train_track_mapper(
+    train: &[Recording],
+    heldout: &[Recording],
+    cfg: &MapperConfig,
+    table_cs: &[usize],
+    command: &str,
+    stage: &(dyn Fn(&str) + Sync),
+) -> Result<(TrackMapper, TrainingReport), LearnError> {
+    stage("features");
+    let tr: Vec<TrainingSequence> = train.iter().map(|r| r.training_sequence()).collect::<Result<_, _>>()?;
+    let ho: Vec<TrainingSequence> =
+        heldout.iter().map(|r| r.training_sequence()).collect::<Result<_, _>>()?;
+    stage("training the mapper (ISODATA, EM, per-state LM)");
+    let (mapper, rep) = Mapper::train(&tr, cfg)
+        .ok_or_else(|| LearnError::Data("too little or non-finite training data".into()))?;
+    stage("held-out evaluation");
+    let mut variants = Vec::new();
+    let mut tm = TrackMapper::new(
+        mapper,
+        cfg.clone(),
+        Decoder::Ridge,
+        PostProcess::default(),
+        TrainingSummary::default(),
+    );
+    for decoder in Decoder::ALL {
+        for sigma in [0.0, 1.0, 2.0] {
+            for anchor in [false, true] {
+                tm.decoder = decoder;
+                tm.post = PostProcess { smooth_sigma_frames: sigma, anchor_neutral: anchor };
+                let s = evaluate(&tm, heldout)?;
+                variants.push((decoder, tm.post, s));
+            }
+        }
+    }
+    let best = variants
+        .iter()
+        .min_by(|a, b| a.2.nmae.total_cmp(&b.2.nmae))
+        .cloned()
+        .ok_or_else(|| LearnError::Data("no held-out recordings".into()))?;
+    tm.decoder = best.0;
+    tm.post = best.1;
+    stage("tables II and III");
+    let table = states_table(&tm.mapper, cfg, &tr, &ho, table_cs);
+    let z_ho: Vec<DMatrix<f64>> = ho
+        .iter()
+        .map(|s| {
+            tm.mapper.state_space(&DMatrix::from_fn(s.psi.nrows(), s.psi.ncols(), |t, f| {
+                (s.psi[(t, f)] - tm.mapper.psi_mean[f]) / tm.mapper.psi_std[f]
+            }))
+        })
+        .collect();
+    let mut subjects: Vec<String> = train.iter().map(|r| r.subject.clone()).collect();
+    subjects.sort();
+    subjects.dedup();
+    // Each decoder's best post-processing, for the summary.
+    let heldout_scores: Vec<HeldoutScore> = Decoder::ALL
+        .iter()
+        .filter_map(|d| {
+            variants
+                .iter()
+                .filter(|v| v.0 == *d)
+                .min_by(|a, b| a.2.nmae.total_cmp(&b.2.nmae))
+                .map(|v| v.2.clone())
+        })
+        .collect();
+    tm.summary = TrainingSummary {
+        command: command.into(),
+        sequences: train.len(),
+        frames: rep.frames,
+        subjects,
+        states: rep.states,
+        error_square: rep.error_square,
+        perplexity_train: rep.perplexity_train,
+        perplexity_heldout: tm.mapper.hmm.perplexity(&z_ho),
+        heldout: heldout_scores,
+    };
+    let report = TrainingReport {
+        summary: tm.summary.clone(),
+        post: tm.post,
+        table,
+        variants,
+        mlp_final_mse: rep.mlp_final_mse,
+        pca_variance_kept: rep.pca_variance_kept,
+    };
+    Ok((tm, report))
+}
