@@ -105,6 +105,15 @@ impl FapPath {
         Ok(FapPath::Mapper { mapper: Box::new(m), source })
     }
 
+    /// For frame-by-frame use: the mapper's temporal smoothing would blend each frame with the
+    /// neutral frame it is paired with, so it is switched off (live output is per frame, unsmoothed).
+    pub fn per_frame(mut self) -> FapPath {
+        if let FapPath::Mapper { mapper, .. } = &mut self {
+            mapper.post.smooth_sigma_frames = 0.0;
+        }
+        self
+    }
+
     pub fn describe(&self) -> String {
         match self {
             FapPath::Camera { source, .. } => {
@@ -498,7 +507,7 @@ struct LiveLine {
 /// `--neutral N`); each frame is mapped against it alone, so a frame's FAPs never wait for later ones.
 fn run_live(args: &RunArgs) -> anyhow::Result<()> {
     use std::io::Write;
-    let path = FapPath::from_args(args.camera.as_deref(), args.mapper.as_deref())?;
+    let path = FapPath::from_args(args.camera.as_deref(), args.mapper.as_deref())?.per_frame();
     let mut tracker = new_tracker(args.face)?;
     let (mut reader, name) = open_video(args)?;
     let info = reader.info().clone();
