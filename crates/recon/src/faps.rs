@@ -40,13 +40,14 @@
 //! Unidirectional FAPs (open_jaw, thrust_jaw) are clamped at 0.
 
 use std::collections::BTreeMap;
+use std::sync::OnceLock;
 
-use fba::{fp, FapFrame, Fapu, FeaturePoint};
+use fba::{fp, FapFrame, FapUnit, Fapu, FeaturePoint};
 use nalgebra::{Rotation3, Vector3};
 
 use crate::error::{ReconError, Result};
 use crate::pnp::{frontal, HeadAngles};
-use crate::similarity::{fit_rigid, SimilarityFit};
+use crate::similarity::{fit_rigid, Similarity, SimilarityFit};
 
 /// Where an FDP feature point comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -173,6 +174,133 @@ pub fn feature_points(
     Ok(out)
 }
 
+/// Feature points in [`IBUG_TO_FDP`] order (`None` where unknown): the per-frame representation of
+/// the extractor, which avoids building maps on the hot path.
+type Slots = [Option<Vector3<f64>>; IBUG_TO_FDP.len()];
+
+/// The [`IBUG_TO_FDP`] index of a feature point.
+const fn slot_of(point: FeaturePoint) -> Option<usize> {
+    let mut i = 0;
+    while i < IBUG_TO_FDP.len() {
+        let p = IBUG_TO_FDP[i].0;
+        if p.group == point.group && p.index == point.index {
+            return Some(i);
+        }
+        i += 1;
+    }
+    None
+}
+
+/// [`feature_points`] as slots, each mapped by `to_face` (pose removal).
+fn landmark_slots(
+    landmarks: &[Vector3<f64>],
+    irises: Option<(Vector3<f64>, Vector3<f64>)>,
+    to_face: &Similarity,
+) -> Result<Slots> {
+    if landmarks.len() != 68 {
+        return Err(ReconError::TooFewPoints {
+            what: "feature points from landmarks",
+            needed: 68,
+            got: landmarks.len(),
+        });
+    }
+    let mut out: Slots = [None; IBUG_TO_FDP.len()];
+    for (slot, (_, source)) in out.iter_mut().zip(IBUG_TO_FDP.iter()) {
+        let p = match source {
+            FdpSource::Landmarks([i]) => landmarks[*i],
+            FdpSource::Landmarks(ix) => {
+                ix.iter().map(|&i| landmarks[i]).sum::<Vector3<f64>>() / ix.len() as f64
+            }
+            FdpSource::LeftIris => match irises {
+                Some((l, _)) => l,
+                None => continue,
+            },
+            FdpSource::RightIris => match irises {
+                Some((_, r)) => r,
+                None => continue,
+            },
+        };
+        if !p.iter().all(|v| v.is_finite()) {
+            return Err(ReconError::NonFinite { what: "feature points from landmarks", index: 0 });
+        }
+        *slot = Some(to_face.apply(&p));
+    }
+    Ok(out)
+}
+
+/// The entries of a feature-point map that [`IBUG_TO_FDP`] names, as slots (a merge of two sorted
+/// sequences: the table is in [`FeaturePoint`] order).
+fn map_slots(points: &FeaturePoints3d, to_face: Option<&Similarity>) -> Slots {
+    let mut out: Slots = [None; IBUG_TO_FDP.len()];
+    let mut table = IBUG_TO_FDP.iter().enumerate().peekable();
+    for (k, v) in points {
+        while table.next_if(|(_, (p, _))| p < k).is_some() {}
+        if let Some((i, _)) = table.next_if(|(_, (p, _))| p == k) {
+            out[i] = Some(to_face.map_or(*v, |t| t.apply(v)));
+        }
+    }
+    out
+}
+
+/// How one FAP is read off the feature points.
+#[derive(Clone, Copy, Debug)]
+struct FapTerm {
+    number: u8,
+    slot: usize,
+    unit: FapUnit,
+    kind: TermKind,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum TermKind {
+    /// Displacement along the FAP direction; lower-lip points relative to the chin.
+    Translate {
+        direction: Vector3<f64>,
+        lower_lip: bool,
+        unidirectional: bool,
+    },
+    EyeballYaw,
+    EyeballPitch,
+}
+
+/// The observable translational and eyeball FAPs of [`fba::fap::paper_faps`], resolved once.
+fn fap_terms() -> &'static [FapTerm] {
+    static TERMS: OnceLock<Vec<FapTerm>> = OnceLock::new();
+    TERMS.get_or_init(|| {
+        let mut terms = Vec::new();
+        for def in fba::fap::paper_faps() {
+            let n = def.number;
+            if UNOBSERVABLE_FAPS.contains(&n) || (48..=50).contains(&n) {
+                continue;
+            }
+            let Some(slot) = def.point().and_then(slot_of) else { continue };
+            let kind = if let Some(dir) = def.direction() {
+                TermKind::Translate {
+                    direction: Vector3::new(dir[0] as f64, dir[1] as f64, dir[2] as f64),
+                    lower_lip: LOWER_LIP.contains(&IBUG_TO_FDP[slot].0),
+                    unidirectional: def.bidirectional == Some(false),
+                }
+            } else if def.rotation_axis().is_some() {
+                match n {
+                    23 | 24 => TermKind::EyeballYaw,
+                    25 | 26 => TermKind::EyeballPitch,
+                    _ => continue,
+                }
+            } else {
+                continue;
+            };
+            terms.push(FapTerm { number: n, slot, unit: def.unit, kind });
+        }
+        terms
+    })
+}
+
+/// The slot of the chin 2.1, which carries the lower lip.
+const CHIN_SLOT: usize = match slot_of(fp(2, 1)) {
+    Some(i) => i,
+    None => panic!("2.1 is in IBUG_TO_FDP"),
+};
+
 /// Eye centres (mean of the six contour landmarks) as iris stand-ins when no irises are tracked.
 pub fn eye_centres(landmarks: &[Vector3<f64>]) -> Option<(Vector3<f64>, Vector3<f64>)> {
     if landmarks.len() != 68 {
@@ -288,13 +416,10 @@ pub fn pose_points(
 
 /// The FAPs of one frame: `observed` feature points in a camera frame (the frame where the neutral
 /// face, posed frontally, would have rotation diag(1, −1, −1), i.e. the camera looks at the face).
-/// Returns the frame and the face-frame points after pose removal.
-pub fn extract_faps(
-    neutral: &NeutralFace,
-    observed: &FeaturePoints3d,
-) -> Result<(FapFrame, FeaturePoints3d)> {
+pub fn extract_faps(neutral: &NeutralFace, observed: &FeaturePoints3d) -> Result<FapFrame> {
     let fit = rigid_fit(&neutral.points, observed)?;
-    extract_with_pose(neutral, observed, &fit)
+    let aligned = map_slots(observed, Some(&fit.transform.inverse()));
+    Ok(faps_of_aligned(neutral, &aligned, &fit))
 }
 
 /// As [`extract_faps`] from 68 3-D landmarks and irises (camera frame). With the neutral landmarks
@@ -303,64 +428,53 @@ pub fn extract_faps_from_landmarks(
     neutral: &NeutralFace,
     landmarks: &[Vector3<f64>],
     irises: Option<(Vector3<f64>, Vector3<f64>)>,
-) -> Result<(FapFrame, FeaturePoints3d)> {
-    let observed = feature_points(landmarks, irises)?;
-    match &neutral.landmarks {
-        Some(reference) if reference.len() == 68 => {
-            let fit = fit_rigid(reference, landmarks, Some(&pose_weights()))?;
-            extract_with_pose(neutral, &observed, &fit)
+) -> Result<FapFrame> {
+    let fit = match &neutral.landmarks {
+        Some(reference) if reference.len() == 68 && landmarks.len() == 68 => {
+            fit_rigid(reference, landmarks, Some(&pose_weights()))?
         }
-        _ => extract_faps(neutral, &observed),
-    }
+        _ => rigid_fit(&neutral.points, &feature_points(landmarks, irises)?)?,
+    };
+    let aligned = landmark_slots(landmarks, irises, &fit.transform.inverse())?;
+    Ok(faps_of_aligned(neutral, &aligned, &fit))
 }
 
-fn extract_with_pose(
-    neutral: &NeutralFace,
-    observed: &FeaturePoints3d,
-    fit: &SimilarityFit,
-) -> Result<(FapFrame, FeaturePoints3d)> {
+/// FAPs from feature points with the pose `fit` (face → camera) already removed.
+fn faps_of_aligned(neutral: &NeutralFace, aligned: &Slots, fit: &SimilarityFit) -> FapFrame {
     let head = HeadAngles::from_rotation(&(frontal().inverse() * fit.transform.rotation));
-    let inv = fit.transform.inverse();
-    let aligned: FeaturePoints3d = observed.iter().map(|(k, v)| (*k, inv.apply(v))).collect();
+    let rest = map_slots(&neutral.points, None);
     let mut frame = FapFrame::default();
     let au = head.to_au();
     for (n, v) in [(48u8, au[0]), (49, au[1]), (50, au[2])] {
         frame.set(n, v as f32);
     }
-    let disp = |p: FeaturePoint| -> Option<Vector3<f64>> { Some(aligned.get(&p)? - neutral.points.get(&p)?) };
-    let jaw = disp(fp(2, 1));
-    for def in fba::fap::paper_faps() {
-        let n = def.number;
-        if UNOBSERVABLE_FAPS.contains(&n) || (48..=50).contains(&n) {
-            continue;
-        }
-        let Some(point) = def.point() else { continue };
-        let unit = neutral.fapu.get(def.unit) as f64;
-        if let Some(dir) = def.direction() {
-            let Some(mut d) = disp(point) else { continue };
-            if LOWER_LIP.contains(&point) {
-                let Some(j) = jaw else { continue };
-                d -= j;
+    let disp = |slot: usize| -> Option<Vector3<f64>> { Some(aligned[slot]? - rest[slot]?) };
+    let jaw = disp(CHIN_SLOT);
+    for term in fap_terms() {
+        let Some(d) = disp(term.slot) else { continue };
+        let unit = neutral.fapu.get(term.unit) as f64;
+        let value = match term.kind {
+            TermKind::Translate { direction, lower_lip, unidirectional } => {
+                let d = if lower_lip {
+                    let Some(j) = jaw else { continue };
+                    d - j
+                } else {
+                    d
+                };
+                let value = d.dot(&direction) / unit;
+                if unidirectional {
+                    value.max(0.0)
+                } else {
+                    value
+                }
             }
-            let dir = Vector3::new(dir[0] as f64, dir[1] as f64, dir[2] as f64);
-            let mut value = d.dot(&dir) / unit;
-            if def.bidirectional == Some(false) {
-                value = value.max(0.0);
-            }
-            frame.set(n, value as f32);
-        } else if def.rotation_axis().is_some() {
             // Eyeballs: pupil displacement relative to the eye (pose already removed).
-            let Some(d) = disp(point) else { continue };
-            let r = neutral.eyeball_radius();
-            let angle = match n {
-                23 | 24 => (d.x / r).clamp(-1.0, 1.0).asin(),
-                25 | 26 => (-d.y / r).clamp(-1.0, 1.0).asin(),
-                _ => continue,
-            };
-            frame.set(n, (angle / unit) as f32);
-        }
+            TermKind::EyeballYaw => (d.x / neutral.eyeball_radius()).clamp(-1.0, 1.0).asin() / unit,
+            TermKind::EyeballPitch => (-d.y / neutral.eyeball_radius()).clamp(-1.0, 1.0).asin() / unit,
+        };
+        frame.set(term.number, value as f32);
     }
-    Ok((frame, aligned))
+    frame
 }
 
 /// The forward model that [`extract_faps`] inverts: the neutral feature points moved by the FAPs of

@@ -276,7 +276,7 @@ pub fn extract_single_view(
                 (Some(l), Some(r)) => Some((l, r)),
                 _ => None,
             };
-            let (frame, _) = extract_faps_from_landmarks(&neutral, &lm, ir)?;
+            let frame = extract_faps_from_landmarks(&neutral, &lm, ir)?;
             Ok((pose, frame))
         });
         match result {
@@ -352,7 +352,7 @@ pub fn extract_stereo(
             continue;
         }
         match points_of(i).and_then(|(lm, ir)| extract_faps_from_landmarks(&neutral, &lm, ir)) {
-            Ok((frame, _)) => seq.frames.push(frame),
+            Ok(frame) => seq.frames.push(frame),
             Err(e) => {
                 skipped.push((i, e.to_string()));
                 seq.frames.push(FapFrame::default());

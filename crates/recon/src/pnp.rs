@@ -12,7 +12,7 @@
 //! rotations about the face frame's axes, so positive pitch = head down (nod), positive yaw = turn
 //! to the subject's left, positive roll = tilt to the subject's right, as in ISO/IEC 14496-2.
 
-use nalgebra::{Matrix3, Rotation3, SMatrix, SVector, Vector2, Vector3};
+use nalgebra::{Matrix3, Matrix3x4, Matrix4, Rotation3, SMatrix, SVector, Vector2, Vector3, Vector4};
 
 use crate::camera::Camera;
 use crate::error::{ReconError, Result};
@@ -177,29 +177,27 @@ pub fn solve_pnp(
         None => dlt(&obj, &img).unwrap_or_else(|| fallback_frontal(&obj, &img)),
     };
     let scale = camera.intrinsics.fx;
-    let pose = refine_lm(&init, &obj, &img, &w, opts.iterations, opts.huber_px / scale);
-    let sse: f64 = obj
-        .iter()
-        .zip(&img)
-        .zip(&w)
-        .map(|((p, n), wi)| {
-            let c = pose.apply(p);
-            wi * (Vector2::new(c.x / c.z, c.y / c.z) - n).norm_squared()
-        })
-        .sum();
+    let (pose, at) = refine_lm(&init, &obj, &img, &w, opts.iterations, opts.huber_px / scale);
     let total: f64 = w.iter().sum();
-    let in_front = obj.iter().all(|p| pose.apply(p).z > 0.0);
-    if !in_front || !pose.translation.iter().all(|v| v.is_finite()) {
+    // `at` is `None` when a point is behind the camera at the final pose.
+    let Some(at) = at.filter(|_| pose.translation.iter().all(|v| v.is_finite())) else {
         return Err(ReconError::Failed {
             what: WHAT,
             reason: "no pose puts the face in front of the camera".into(),
         });
-    }
-    Ok(HeadPose { rms_px: (sse / total).sqrt() * scale, ..pose })
+    };
+    Ok(HeadPose { rms_px: (at.sse / total).sqrt() * scale, ..pose })
 }
 
-/// Linear pose by the DLT on normalised coordinates: x ~ [R | t] X solved as a 12-vector, then
-/// R projected onto the rotations. `None` for coplanar or otherwise degenerate points.
+/// Linear pose by the DLT on normalised coordinates: x ~ P X with P = [a; b; c] (rows) solved by
+/// least squares, then R projected onto the rotations. `None` for coplanar or otherwise degenerate
+/// points.
+///
+/// The 2n × 12 system has rows (Xᵀ, 0, −u Xᵀ) and (0, Xᵀ, −v Xᵀ) with X = [q; 1], so its normal
+/// matrix is made of the 4 × 4 blocks S = Σ X Xᵀ, Bᵤ = Σ u X Xᵀ, Bᵥ = Σ v X Xᵀ, C = Σ (u² + v²) X Xᵀ.
+/// Minimising over a and b first (a = S⁻¹ Bᵤ c, b = S⁻¹ Bᵥ c) leaves the 4 × 4 Schur complement
+/// C − Bᵤ S⁻¹ Bᵤ − Bᵥ S⁻¹ Bᵥ, whose least eigenvector is c (normalised to ‖c‖ = 1 instead of
+/// ‖P‖ = 1; the scale is removed below either way).
 pub fn dlt(obj: &[Vector3<f64>], img: &[Vector2<f64>]) -> Option<HeadPose> {
     let n = obj.len();
     if n < 6 {
@@ -211,30 +209,48 @@ pub fn dlt(obj: &[Vector3<f64>], img: &[Vector2<f64>]) -> Option<HeadPose> {
         return None;
     }
     let s = 3f64.sqrt() / mean;
-    // Normal equations AᵀA of the 2n × 12 DLT system, accumulated without forming A.
-    let mut ata = SMatrix::<f64, 12, 12>::zeros();
+    let (mut bs, mut bu, mut bv, mut bc) = ([0.0; 10], [0.0; 10], [0.0; 10], [0.0; 10]);
     for (o, m) in obj.iter().zip(img) {
         let q = (o - c) * s;
         let x = [q.x, q.y, q.z, 1.0];
-        for (which, coord) in [(0usize, m.x), (1usize, m.y)] {
-            let mut row = SVector::<f64, 12>::zeros();
-            for k in 0..4 {
-                row[which * 4 + k] = x[k];
-                row[8 + k] = -coord * x[k];
+        let uv2 = m.x * m.x + m.y * m.y;
+        let mut k = 0;
+        for i in 0..4 {
+            for j in i..4 {
+                let xx = x[i] * x[j];
+                bs[k] += xx;
+                bu[k] += m.x * xx;
+                bv[k] += m.y * xx;
+                bc[k] += uv2 * xx;
+                k += 1;
             }
-            ata += row * row.transpose();
         }
     }
-    let eig = ata.symmetric_eigen();
-    let mut order: Vec<usize> = (0..12).collect();
-    order.sort_by(|&x, &y| eig.eigenvalues[y].total_cmp(&eig.eigenvalues[x]));
-    let last = order[11];
-    // Eigenvalues are squared singular values.
-    if eig.eigenvalues[order[10]].max(0.0).sqrt() < 1e-9 * eig.eigenvalues[order[0]].max(0.0).sqrt() {
+    let full = |b: &[f64; 10]| {
+        Matrix4::new(
+            b[0], b[1], b[2], b[3], b[1], b[4], b[5], b[6], b[2], b[5], b[7], b[8], b[3], b[6], b[8], b[9],
+        )
+    };
+    let (ms, mu, mv, mc) = (full(&bs), full(&bu), full(&bv), full(&bc));
+    // Coplanar points make S (the scatter of the homogeneous points) singular.
+    let s_eig = ms.symmetric_eigenvalues();
+    if s_eig.min() <= 1e-12 * s_eig.max() {
         return None;
     }
-    let v: Vec<f64> = (0..12).map(|j| eig.eigenvectors[(j, last)]).collect();
-    let p = SMatrix::<f64, 3, 4>::from_row_slice(&v);
+    let s_inv = ms.cholesky()?.inverse();
+    let (ku, kv) = (s_inv * mu, s_inv * mv);
+    let schur = mc - mu * ku - mv * kv;
+    let schur = (schur + schur.transpose()) * 0.5;
+    let eig = schur.symmetric_eigen();
+    let mut order = [0usize, 1, 2, 3];
+    order.sort_by(|&x, &y| eig.eigenvalues[y].total_cmp(&eig.eigenvalues[x]));
+    // Eigenvalues are squared singular values: a second (near) null direction means no unique pose.
+    if eig.eigenvalues[order[2]].max(0.0).sqrt() < 1e-9 * eig.eigenvalues[order[0]].max(0.0).sqrt() {
+        return None;
+    }
+    let row3: Vector4<f64> = eig.eigenvectors.column(order[3]).into_owned();
+    let (row1, row2) = (ku * row3, kv * row3);
+    let p = Matrix3x4::from_rows(&[row1.transpose(), row2.transpose(), row3.transpose()]);
     let m: Matrix3<f64> = p.fixed_view::<3, 3>(0, 0).into_owned();
     let svd3 = m.svd(true, true);
     let (u, v_t) = (svd3.u?, svd3.v_t?);
@@ -274,7 +290,68 @@ fn fallback_frontal(obj: &[Vector3<f64>], img: &[Vector2<f64>]) -> HeadPose {
     HeadPose { rotation: rot, translation: t, rms_px: 0.0 }
 }
 
+/// The robust cost of a pose and its weighted Gauss–Newton normal equations (IRLS with Huber
+/// weights), from one pass over the points; `None` if a point is behind the camera.
+struct LmEvaluation {
+    cost: f64,
+    /// Σ wᵢ rᵢ² without the Huber loss.
+    sse: f64,
+    /// Upper triangle of JᵀWJ, row-major.
+    jtj: [f64; 21],
+    jtr: [f64; 6],
+}
+
+fn evaluate(
+    pose: &HeadPose,
+    obj: &[Vector3<f64>],
+    img: &[Vector2<f64>],
+    w: &[f64],
+    huber: f64,
+) -> Option<LmEvaluation> {
+    let mut e = LmEvaluation { cost: 0.0, sse: 0.0, jtj: [0.0; 21], jtr: [0.0; 6] };
+    let r = pose.rotation.matrix();
+    for ((p, m), wi) in obj.iter().zip(img).zip(w) {
+        let rp = r * p;
+        let x = rp + pose.translation;
+        if x.z.is_nan() || x.z <= 1e-9 {
+            return None;
+        }
+        let iz = 1.0 / x.z;
+        let (u, v) = (x.x * iz, x.y * iz);
+        let (ru, rv) = (u - m.x, v - m.y);
+        let r2 = ru * ru + rv * rv;
+        // Huber loss and its IRLS weight.
+        let (loss, robust) = if huber <= 0.0 || r2 <= huber * huber {
+            (r2, 1.0)
+        } else {
+            let rn = r2.sqrt();
+            (2.0 * huber * rn - huber * huber, huber / rn)
+        };
+        e.cost += wi * loss;
+        e.sse += wi * r2;
+        let wr = wi * robust;
+        // Rows of d(u, v)/d(δ, t) for the update R ← exp([−δ]×) R, t ← t − Δt:
+        // d(u, v)/dX · [−[R p]× | I], written out (R p × ∂u/∂X and R p × ∂v/∂X).
+        let ju = [-u * rp.y * iz, (rp.z + u * rp.x) * iz, -rp.y * iz, iz, 0.0, -u * iz];
+        let jv = [(-v * rp.y - rp.z) * iz, v * rp.x * iz, rp.x * iz, 0.0, iz, -v * iz];
+        let mut k = 0;
+        for i in 0..6 {
+            let (a, b) = (ju[i] * wr, jv[i] * wr);
+            for j in i..6 {
+                e.jtj[k] += a * ju[j] + b * jv[j];
+                k += 1;
+            }
+            e.jtr[i] += a * ru + b * rv;
+        }
+    }
+    Some(e)
+}
+
 /// Levenberg–Marquardt on the weighted, Huber-reweighted reprojection error (normalised units).
+/// Stops when a step no longer lowers the cost, or after a step that moved the pose by less than
+/// 1e-7 (radians, and relative to the distance of the face): the iteration contracts by about 1e-3
+/// per step, so what is left is ~1e-10, far below any pixel noise. Returns the pose and its
+/// evaluation (`None` if a point is behind the camera there).
 fn refine_lm(
     init: &HeadPose,
     obj: &[Vector3<f64>],
@@ -282,61 +359,24 @@ fn refine_lm(
     w: &[f64],
     iterations: usize,
     huber: f64,
-) -> HeadPose {
-    let robust = |r2: f64| -> f64 {
-        if huber <= 0.0 {
-            return 1.0;
-        }
-        let r = r2.sqrt();
-        if r <= huber {
-            1.0
-        } else {
-            huber / r
-        }
-    };
-    let cost = |pose: &HeadPose| -> f64 {
-        let mut c = 0.0;
-        for ((p, m), wi) in obj.iter().zip(img).zip(w) {
-            let x = pose.apply(p);
-            if x.z <= 1e-9 {
-                return f64::INFINITY;
-            }
-            let r2 = (Vector2::new(x.x / x.z, x.y / x.z) - m).norm_squared();
-            // Huber loss.
-            let r = r2.sqrt();
-            c += wi * if huber <= 0.0 || r <= huber { r2 } else { 2.0 * huber * r - huber * huber };
-        }
-        c
-    };
+) -> (HeadPose, Option<LmEvaluation>) {
+    const CONVERGED: f64 = 1e-7;
     let mut pose = *init;
-    let mut c = cost(&pose);
+    let Some(mut at) = evaluate(&pose, obj, img, w, huber) else { return (pose, None) };
     let mut lambda = 1e-3;
     for _ in 0..iterations {
         let mut jtj = SMatrix::<f64, 6, 6>::zeros();
-        let mut jtr = SVector::<f64, 6>::zeros();
-        for ((p, m), wi) in obj.iter().zip(img).zip(w) {
-            let rp = pose.rotation * p;
-            let x = rp + pose.translation;
-            if x.z <= 1e-9 {
-                continue;
-            }
-            let iz = 1.0 / x.z;
-            let (u, v) = (x.x * iz, x.y * iz);
-            let r = Vector2::new(u - m.x, v - m.y);
-            let wr = wi * robust(r.norm_squared());
-            // d(u, v)/dX
-            let du = Vector3::new(iz, 0.0, -u * iz);
-            let dv = Vector3::new(0.0, iz, -v * iz);
-            // dX/dδ = −[R p]×, dX/dt = I.
-            let skew_rp = crate::two_view::skew(&rp);
-            for (d, res) in [(du, r.x), (dv, r.y)] {
-                let jr = -(d.transpose() * skew_rp);
-                let j = SVector::<f64, 6>::new(jr[0], jr[1], jr[2], d.x, d.y, d.z);
-                jtj += j * j.transpose() * wr;
-                jtr += j * (res * wr);
+        let mut k = 0;
+        for i in 0..6 {
+            for j in i..6 {
+                jtj[(i, j)] = at.jtj[k];
+                jtj[(j, i)] = at.jtj[k];
+                k += 1;
             }
         }
+        let jtr = SVector::<f64, 6>::from(at.jtr);
         let mut accepted = false;
+        let mut converged = false;
         for _ in 0..8 {
             let mut a = jtj;
             for k in 0..6 {
@@ -346,27 +386,34 @@ fn refine_lm(
                 lambda *= 10.0;
                 continue;
             };
+            let dr = Vector3::new(step[0], step[1], step[2]);
+            let dt = Vector3::new(step[3], step[4], step[5]);
             let cand = HeadPose {
-                rotation: Rotation3::new(Vector3::new(-step[0], -step[1], -step[2])) * pose.rotation,
-                translation: pose.translation - Vector3::new(step[3], step[4], step[5]),
+                rotation: Rotation3::new(-dr) * pose.rotation,
+                translation: pose.translation - dt,
                 rms_px: 0.0,
             };
-            let cc = cost(&cand);
-            if cc < c {
-                let small = c - cc <= 1e-15 * c.max(1e-300);
-                pose = cand;
-                c = cc;
-                lambda = (lambda * 0.2).max(1e-12);
-                accepted = !small;
-                break;
+            let tiny = dr.norm() <= CONVERGED && dt.norm() <= CONVERGED * pose.translation.norm();
+            match evaluate(&cand, obj, img, w, huber) {
+                Some(e) if e.cost < at.cost => {
+                    let small = at.cost - e.cost <= 1e-15 * at.cost.max(1e-300);
+                    pose = cand;
+                    at = e;
+                    lambda = (lambda * 0.2).max(1e-12);
+                    accepted = !small;
+                    converged = tiny;
+                    break;
+                }
+                // A step this small that does not lower the cost: at the optimum but for rounding.
+                _ if tiny => break,
+                _ => lambda *= 10.0,
             }
-            lambda *= 10.0;
         }
-        if !accepted {
+        if !accepted || converged {
             break;
         }
     }
-    pose
+    (pose, Some(at))
 }
 
 #[cfg(test)]

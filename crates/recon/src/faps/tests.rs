@@ -88,7 +88,7 @@ fn known_faps_under_known_poses_are_recovered_exactly() {
         let pose = HeadPose::from_angles(&angles, Vector3::new(rng.uniform(-50.0, 50.0), 20.0, 700.0));
         let moved = synthesize(&neutral, &faps);
         let observed = pose_points(&moved, &pose.rotation, &pose.translation);
-        let (got, _) = extract_faps(&neutral, &observed).unwrap();
+        let got = extract_faps(&neutral, &observed).unwrap();
         for (n, v) in faps.present() {
             let g = got.get(n).unwrap_or_else(|| panic!("FAP {n} not extracted"));
             assert!((g - v).abs() <= 1e-6 * v.abs().max(1.0) + 1e-3, "FAP {n}: {g} vs {v}");
@@ -118,7 +118,7 @@ fn neutral_from_camera_frame_is_pose_free() {
     for (k, v) in &neutral.points {
         assert!((back.points[k] - v).norm() < 1e-9, "{k}");
     }
-    let (f, _) = extract_faps(&back, &observed).unwrap();
+    let f = extract_faps(&back, &observed).unwrap();
     assert!(
         f.present().filter(|(n, _)| !(48..=50).contains(n)).all(|(_, v)| v.abs() < 1e-2),
         "neutral frame gives zero FAPs"
@@ -183,8 +183,7 @@ fn fap_errors(sigma_px: f64, trials: u64, mono: bool) -> BTreeMap<u8, f64> {
             let pts = crate::two_view::triangulate_pixels(&left, &right, &pl, &pr, 3).unwrap();
             pts.into_iter().map(|p| p.unwrap()).collect()
         };
-        let (got, _) =
-            extract_faps_from_landmarks(&neutral_lm, &pts[..68], Some((pts[68], pts[69]))).unwrap();
+        let got = extract_faps_from_landmarks(&neutral_lm, &pts[..68], Some((pts[68], pts[69]))).unwrap();
         let au = angles.to_au();
         for (n, g) in got.present() {
             let truth =

@@ -285,3 +285,39 @@ proptest::proptest! {
         proptest::prop_assert!(e.rot_deg < 1e-5 && e.dir_deg < 1e-5 && e.rms_mm < 1e-4, "{} {} {}", e.rot_deg, e.dir_deg, e.rms_mm);
     }
 }
+
+#[test]
+fn epipolar_correction_gives_the_reprojection_optimum() {
+    // A stereo rig and a face, 0.5 px noise: eq. 5 on the corrected points is where Gauss–Newton on
+    // the reprojection error converges, and the corrected points satisfy the epipolar constraint.
+    let mut rng = Rng::seeded(9);
+    let left = Camera::new(crate::camera::Intrinsics::new(1000.0, 1000.0, 320.0, 240.0));
+    for trial in 0..20 {
+        let right = left
+            .clone()
+            .with_pose(rng.rotation(0.05, 0.3), Vector3::new(-120.0, rng.uniform(-20.0, 20.0), 5.0));
+        let face = synthetic::face_points(&mut rng, 0.0);
+        let world: Vec<Vector3<f64>> = face
+            .iter()
+            .map(|p| {
+                synthetic::face_to_camera_frontal() * p + Vector3::new(0.0, 0.0, rng.uniform(400.0, 900.0))
+            })
+            .collect();
+        let pl = synthetic::observe(&left, &world, 0.5, &mut rng).unwrap();
+        let pr = synthetic::observe(&right, &world, 0.5, &mut rng).unwrap();
+        let (p1, p2) =
+            (rt_matrix(&left.rotation, &left.translation), rt_matrix(&right.rotation, &right.translation));
+        let r = right.rotation * left.rotation.inverse();
+        let e = skew(&(right.translation - r * left.translation)) * r.matrix();
+        let fast = triangulate_pixels(&left, &right, &pl, &pr, 3).unwrap();
+        for ((a, b), got) in pl.iter().zip(&pr).zip(&fast) {
+            let (na, nb) = (left.normalise(*a).unwrap(), right.normalise(*b).unwrap());
+            let (ca, cb) = correct_to_epipolar(&e, &na, &nb).unwrap();
+            let residual = Vector3::new(cb.x, cb.y, 1.0).dot(&(e * Vector3::new(ca.x, ca.y, 1.0)));
+            assert!(residual.abs() < 1e-12, "trial {trial}: epipolar residual {residual:e}");
+            let gn = refine_point(&[(p1, na), (p2, nb)], &triangulate(&p1, &p2, &na, &nb).unwrap(), 20);
+            let got = got.unwrap();
+            assert!((got - gn).norm() < 1e-8 * gn.norm(), "trial {trial}: {got} vs {gn}");
+        }
+    }
+}
