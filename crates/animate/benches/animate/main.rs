@@ -1,6 +1,12 @@
 //! Speed of the FAP engine and the rasteriser (issue 5 targets: deformation ≤ 20 µs per frame for the
 //! 468-vertex face, ≤ 200 µs for the 6393-vertex scan; a 512×512 frame of the canonical face ≥ 200 fps).
 //! `cargo bench -p animate`
+//!
+//! `render_*` rows compare the current renderer (multisampled anti-aliasing) with the one before the
+//! speed work ([`baseline`]: full s × s supersampling) in the same run.
+
+mod baseline;
+
 use animate::{player, FaceModel, FapEngine, RenderOptions, Renderer};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -30,10 +36,13 @@ fn bench(c: &mut Criterion) {
         engine.deform(&frame, &mut out);
         let cam = player::face_camera(&model, 1.0);
         for ss in [1u32, 2] {
-            let mut r = Renderer::new(RenderOptions { supersample: ss, ..Default::default() });
-            c.bench_function(&format!("render_512_ss{ss}_{name}"), |b| {
-                b.iter(|| black_box(r.render(&model.mesh, &out, &cam)))
-            });
+            let opts = RenderOptions { supersample: ss, ..Default::default() };
+            let mut g = c.benchmark_group(format!("render_512_ss{ss}_{name}"));
+            let mut r = Renderer::new(opts);
+            g.bench_function("current", |b| b.iter(|| black_box(r.render(&model.mesh, &out, &cam))));
+            let mut old = baseline::Renderer::new(opts);
+            g.bench_function("baseline", |b| b.iter(|| black_box(old.render(&model.mesh, &out, &cam))));
+            g.finish();
         }
     }
 }
@@ -56,8 +65,10 @@ fn bench_cpu(c: &mut Criterion) {
         engine.deform(&frame, &mut out);
         let cam = player::face_camera(&model, 1.0);
         for ss in [1u32, 2] {
-            let mut r = Renderer::new(RenderOptions { supersample: ss, ..Default::default() });
-            c.bench_function(&format!("cpu_render_512_ss{ss}_{name}"), |b| {
+            let opts = RenderOptions { supersample: ss, ..Default::default() };
+            let mut g = c.benchmark_group(format!("cpu_render_512_ss{ss}_{name}"));
+            let mut r = Renderer::new(opts);
+            g.bench_function("current", |b| {
                 b.iter_custom(|n| {
                     let t = thread_cpu();
                     for _ in 0..n {
@@ -66,6 +77,17 @@ fn bench_cpu(c: &mut Criterion) {
                     thread_cpu() - t
                 })
             });
+            let mut old = baseline::Renderer::new(opts);
+            g.bench_function("baseline", |b| {
+                b.iter_custom(|n| {
+                    let t = thread_cpu();
+                    for _ in 0..n {
+                        black_box(old.render(&model.mesh, &out, &cam));
+                    }
+                    thread_cpu() - t
+                })
+            });
+            g.finish();
         }
         c.bench_function(&format!("cpu_deform_joy_{name}"), |b| {
             b.iter_custom(|n| {
