@@ -123,6 +123,18 @@ pub fn build(
     engine: &FapEngine,
     seq: &FapSequence,
 ) -> Result<(String, Vec<u8>, GltfSummary)> {
+    build_with_extras(model, engine, seq, None)
+}
+
+/// [`build`], with `extras` stored as the document's `extras.mpeg4face` together with
+/// `source_vertex` (the model vertex of every exported vertex), so that the exported file can be read
+/// back into the same model (see [`crate::personalize::glb`]).
+pub fn build_with_extras(
+    model: &FaceModel,
+    engine: &FapEngine,
+    seq: &FapSequence,
+    extras: Option<Value>,
+) -> Result<(String, Vec<u8>, GltfSummary)> {
     let mesh = &model.mesh;
     if seq.frames.is_empty() {
         return Err(AnimateError::invalid(format!("sequence {}", seq.name), "no frames to export"));
@@ -299,6 +311,10 @@ pub fn build(
         doc["images"] = json!(images);
         doc["textures"] = json!(textures);
         doc["samplers"] = json!([{"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497}]);
+    }
+    if let Some(mut x) = extras {
+        x["source_vertex"] = json!(src);
+        doc["extras"] = json!({ "mpeg4face": x });
     }
     let text = serde_json::to_string(&doc).map_err(|e| AnimateError::invalid("glTF", e.to_string()))?;
     let summary = GltfSummary {

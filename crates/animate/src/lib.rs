@@ -10,6 +10,8 @@
 //!   [`gltf`]: GLB export with one morph target per animated FAP.
 //! - [`arkit`]: FAP sequence → ARKit-52 blendshape weights (Live Link Face CSV) by bounded NNLS;
 //!   [`compose`]: side-by-side video frame with landmarks | rendered face.
+//! - [`personalize`]: a personal face from a frontal and a profile photo (§V): global and RBF
+//!   local transforms of a generic model, multi-direction texture atlas, GLB round trip.
 //! - [`player`]: plays a FAP sequence on a model into video frames and/or a GLB file.
 
 pub mod arkit;
@@ -21,6 +23,7 @@ pub mod gltf;
 pub mod highlevel;
 pub mod mesh;
 pub mod models;
+pub mod personalize;
 pub mod player;
 pub mod render;
 pub mod video;

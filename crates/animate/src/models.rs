@@ -21,7 +21,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 /// A synthetic or modelled eyeball: vertices rotated by FAPs 23–26 about `centre`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Eyeball {
     /// The subject's left eye (FAPs 23, 25) or right eye (24, 26).
     pub left: bool,
@@ -52,6 +52,8 @@ pub enum ModelChoice {
     Arkit,
     /// An OBJ with a binding beside it (`face.obj` + `face.fdp.json`).
     Obj(PathBuf),
+    /// A GLB written by `mpeg4face personalize` (binding embedded, see [`crate::personalize::glb`]).
+    Glb(PathBuf),
 }
 
 impl std::str::FromStr for ModelChoice {
@@ -63,10 +65,11 @@ impl std::str::FromStr for ModelChoice {
             "james" => ModelChoice::James,
             "arkit" => ModelChoice::Arkit,
             p if p.ends_with(".obj") => ModelChoice::Obj(PathBuf::from(p)),
+            p if p.ends_with(".glb") => ModelChoice::Glb(PathBuf::from(p)),
             other => {
                 return Err(AnimateError::invalid(
                     "model",
-                    format!("unknown model {other:?}: use canonical, candide, james, arkit or a .obj path"),
+                    format!("unknown model {other:?}: use canonical, candide, james, arkit, a .obj path or a personal .glb"),
                 ))
             }
         })
@@ -85,6 +88,7 @@ impl FaceModel {
             ModelChoice::James => Self::james(data),
             ModelChoice::Arkit => Self::arkit(data),
             ModelChoice::Obj(p) => Self::obj_with_binding(p),
+            ModelChoice::Glb(p) => crate::personalize::glb::read_glb_model(p),
         }
     }
 
@@ -160,7 +164,7 @@ impl FaceModel {
         Self::assemble(mesh, binding, false, untextured)
     }
 
-    fn assemble(
+    pub(crate) fn assemble(
         mesh: FaceMesh,
         mut binding: FdpBinding,
         synthetic_eyes: bool,
@@ -185,6 +189,10 @@ impl FaceModel {
             m.paint();
         }
         if synthetic_eyes {
+            if m.mesh.colors.is_none() {
+                // textured mesh: the added eyeballs are coloured per vertex (see add_mouth_cavity)
+                m.mesh.colors = Some(vec![[1.0; 3]; m.mesh.positions.len()]);
+            }
             m.add_eyeballs();
         }
         if !has_mouth_opening(&m) {

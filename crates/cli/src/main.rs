@@ -7,6 +7,7 @@ mod cmd_animate;
 mod cmd_eval;
 mod cmd_extract;
 mod cmd_fap;
+mod cmd_personalize;
 mod cmd_track;
 mod exit;
 mod plot;
@@ -49,6 +50,8 @@ enum Command {
     Track(cmd_track::TrackArgs),
     /// Score automatic landmarks (detect + ERT) against .pts annotations: NME, failures, CED plot.
     EvalLandmarks(cmd_eval::EvalArgs),
+    /// A personal 3-D face from a frontal and a profile photo (textured GLB, animatable).
+    Personalize(cmd_personalize::PersonalizeArgs),
     /// Learn the tracker's shape PCA model from a folder of 68-point .pts annotations.
     TrainShapePca(cmd_track::TrainShapePcaArgs),
 }
@@ -63,6 +66,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Track(a) => cmd_track::run(&a),
         Command::EvalLandmarks(a) => cmd_eval::run(&a),
         Command::TrainShapePca(a) => cmd_track::run_train(&a),
+        Command::Personalize(a) => cmd_personalize::run(&a),
     }
 }
 

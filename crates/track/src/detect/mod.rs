@@ -42,6 +42,7 @@ pub mod adapter;
 pub mod eval;
 pub mod haar;
 pub mod hog;
+pub mod photo;
 pub mod seeta;
 
 use image::GrayImage;

@@ -1,0 +1,245 @@
+//! Ground truth for [`super::personalize`]: the textured menpo3d "james" scan (6393 vertices, mm, 68
+//! 3-D iBUG landmarks) is rendered by known cameras — frontal, and a profile of the subject's right
+//! side — with this crate's renderer; the generic face is personalised from those two images and
+//! scored on
+//! - **3-D landmark error**: the personal model's FDPs against the same FDPs computed from the scan's
+//!   68 landmarks ([`crate::binding::ibug68_fdp_recipe`]), in mm, after a least-squares similarity
+//!   alignment (Umeyama 1991) — the photos cannot give absolute size or position;
+//! - **photometric error** of re-renders from two unseen 45° views (the photographed side, and the
+//!   far side that is textured from the mirrored profile): mean absolute RGB difference (0..255) over
+//!   the pixels where both the scan and the model are drawn, with the silhouette IoU so a shrunken
+//!   model cannot score well by drawing less.
+//!
+//! The landmarks of the frontal image come from the caller (the `track` detector + ERT in the
+//! `mpeg4face` integration test), so this crate stays independent of the tracker.
+
+use super::{personalize, Fit, Options};
+use crate::binding::ibug68_fdp_recipe;
+use crate::error::Result;
+use crate::mesh::{sub, Similarity};
+use crate::models::{frontalise, read_menpo_ljson68, FaceModel};
+use crate::render::{Camera, Frame, RenderOptions, Renderer};
+use fba::FeaturePoint;
+use image::RgbImage;
+use nalgebra::{Matrix3, Vector3};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The rendered scene: photos of the scan and everything needed to score a fit.
+pub struct Scene {
+    pub scan: FaceModel,
+    pub front: RgbImage,
+    pub side: RgbImage,
+    /// Ground-truth FDPs of the scan (scan frame, mm).
+    pub truth: BTreeMap<FeaturePoint, [f32; 3]>,
+    /// Unseen views: (name, camera, scan render).
+    pub views: Vec<(String, Camera, Frame)>,
+    pub options: RenderOptions,
+    /// The 68 scan landmarks projected into the frontal image (for an oracle run without detector).
+    pub front_truth68: Vec<[f32; 2]>,
+}
+
+/// Camera at yaw `deg` (0 = frontal, −90 = on the subject's right) around `c` at distance `d`.
+pub fn yaw_camera(c: [f32; 3], d: f32, deg: f32) -> Camera {
+    let a = deg.to_radians();
+    Camera { eye: [c[0] + d * a.sin(), c[1], c[2] + d * a.cos()], target: c, up: [0.0, 1.0, 0.0], fov_y_deg: 25.0 }
+}
+
+fn to_image(f: &Frame) -> RgbImage {
+    RgbImage::from_raw(f.width, f.height, f.rgb.clone()).expect("frame buffer matches its size")
+}
+
+/// Render the james scan from the front, its right profile (yaw −90°) and the unseen views (±45°).
+pub fn james_scene(data: &Path, size: u32) -> Result<Scene> {
+    let scan = FaceModel::james(data)?;
+    let dir = data.join("models3d/menpo3d-james");
+    let raw = read_menpo_ljson68(&dir.join("james.ljson"))?;
+    let t = frontalise(&raw);
+    let lm: Vec<[f32; 3]> = raw.iter().map(|p| t.apply(*p)).collect();
+    let truth = recipe_points(&lm);
+    // a plain backdrop distinct from skin, hair and shirt, as the method asks of a profile photo
+    let options =
+        RenderOptions { width: size, height: size, supersample: 2, background: [120, 170, 220], ..Default::default() };
+    // frame the whole scan from every side: a cube around its bounds
+    let (lo, hi) = crate::mesh::bounds(&scan.mesh.positions[..scan.skin_vertices]);
+    let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
+    let half = (0..3).map(|k| 0.5 * (hi[k] - lo[k])).fold(0.0f32, f32::max);
+    let front_cam = Camera::frontal(c.map(|x| x - half), c.map(|x| x + half), 1.0);
+    let d = crate::mesh::norm(sub(front_cam.eye, front_cam.target));
+    let mut r = Renderer::new(options);
+    let pos = &scan.mesh.positions;
+    let front = to_image(&r.render(&scan.mesh, pos, &front_cam));
+    let side = to_image(&r.render(&scan.mesh, pos, &yaw_camera(c, d, -90.0)));
+    let views = [("right45", -45.0), ("left45", 45.0)]
+        .iter()
+        .map(|(n, a)| {
+            let cam = yaw_camera(c, d, *a);
+            (n.to_string(), cam, r.render(&scan.mesh, pos, &cam))
+        })
+        .collect();
+    let front_truth68 = lm.iter().map(|p| project(&front_cam, options, *p)).collect();
+    Ok(Scene { scan, front, side, truth, views, options, front_truth68 })
+}
+
+/// Pixel of a world point in a camera (same model as the renderer).
+pub fn project(cam: &Camera, o: RenderOptions, p: [f32; 3]) -> [f32; 2] {
+    use crate::mesh::{cross, dot, normalize};
+    let f = normalize(sub(cam.target, cam.eye));
+    let r = normalize(cross(f, cam.up));
+    let u = cross(r, f);
+    let focal = (o.height as f32 / 2.0) / (cam.fov_y_deg.to_radians() / 2.0).tan();
+    let d = sub(p, cam.eye);
+    let (x, y, z) = (dot(d, r), dot(d, u), dot(d, f));
+    [o.width as f32 / 2.0 + focal * x / z - 0.5, o.height as f32 / 2.0 - focal * y / z - 0.5]
+}
+
+/// The FDPs that the 68 landmarks define.
+pub fn recipe_points(lm: &[[f32; 3]]) -> BTreeMap<FeaturePoint, [f32; 3]> {
+    ibug68_fdp_recipe()
+        .into_iter()
+        .map(|(f, r)| {
+            let mut p = [0.0; 3];
+            for (i, w) in r {
+                for k in 0..3 {
+                    p[k] += w * lm[i][k];
+                }
+            }
+            (f, p)
+        })
+        .collect()
+}
+
+/// Least-squares similarity `dst ≈ s R src + t` (Umeyama 1991).
+pub fn similarity_fit(src: &[[f32; 3]], dst: &[[f32; 3]]) -> Similarity {
+    let n = src.len().min(dst.len()).max(1) as f64;
+    let v = |p: &[f32; 3]| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+    let ms = src.iter().map(v).sum::<Vector3<f64>>() / n;
+    let md = dst.iter().map(v).sum::<Vector3<f64>>() / n;
+    let mut cov = Matrix3::<f64>::zeros();
+    let mut var = 0.0;
+    for (a, b) in src.iter().zip(dst) {
+        let (a, b) = (v(a) - ms, v(b) - md);
+        cov += b * a.transpose();
+        var += a.norm_squared();
+    }
+    cov /= n;
+    var /= n;
+    let svd = cov.svd(true, true);
+    let (u, vt) = (svd.u.unwrap_or_else(Matrix3::identity), svd.v_t.unwrap_or_else(Matrix3::identity));
+    let mut s = Matrix3::<f64>::identity();
+    if (u * vt).determinant() < 0.0 {
+        s[(2, 2)] = -1.0;
+    }
+    let rot = u * s * vt;
+    let scale = (svd.singular_values.component_mul(&s.diagonal())).sum() / var.max(1e-30);
+    let t = md - scale * rot * ms;
+    let mut rotation = [[0.0f32; 3]; 3];
+    for (i, row) in rotation.iter_mut().enumerate() {
+        for (j, x) in row.iter_mut().enumerate() {
+            *x = rot[(i, j)] as f32;
+        }
+    }
+    Similarity { rotation, scale: scale as f32, translation: [t[0] as f32, t[1] as f32, t[2] as f32] }
+}
+
+/// Landmark errors (mm) of one model against the scene's truth.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct LandmarkError {
+    pub points: usize,
+    pub mean_mm: f32,
+    pub rms_mm: f32,
+    pub max_mm: f32,
+    /// RMS of the depth (z) component alone, after alignment.
+    pub rms_depth_mm: f32,
+}
+
+/// Photometric error of one unseen view.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ViewError {
+    pub view: String,
+    /// Mean |ΔRGB| (0..255) over the pixels both draw.
+    pub mae: f32,
+    /// Silhouette intersection over union.
+    pub iou: f32,
+}
+
+/// Everything measured for one model.
+pub struct Scored {
+    pub landmarks: LandmarkError,
+    pub views: Vec<ViewError>,
+    /// Model → scan alignment.
+    pub align: Similarity,
+    /// Re-renders in the unseen views.
+    pub renders: Vec<Frame>,
+}
+
+/// Score `model` against the scene.
+pub fn score(scene: &Scene, model: &FaceModel) -> Scored {
+    let pts = model.points();
+    let keys: Vec<FeaturePoint> = scene.truth.keys().filter(|f| pts.contains_key(f)).copied().collect();
+    let src: Vec<[f32; 3]> = keys.iter().map(|f| pts[f]).collect();
+    let dst: Vec<[f32; 3]> = keys.iter().map(|f| scene.truth[f]).collect();
+    let align = similarity_fit(&src, &dst);
+    let errs: Vec<[f32; 3]> = src.iter().zip(&dst).map(|(a, b)| sub(align.apply(*a), *b)).collect();
+    let d: Vec<f32> = errs.iter().map(|e| crate::mesh::norm(*e)).collect();
+    let n = d.len().max(1) as f32;
+    let landmarks = LandmarkError {
+        points: d.len(),
+        mean_mm: d.iter().sum::<f32>() / n,
+        rms_mm: (d.iter().map(|x| x * x).sum::<f32>() / n).sqrt(),
+        max_mm: d.iter().copied().fold(0.0, f32::max),
+        rms_depth_mm: (errs.iter().map(|e| e[2] * e[2]).sum::<f32>() / n).sqrt(),
+    };
+    let mut mesh = model.mesh.clone();
+    mesh.transform(&align);
+    let mut r = Renderer::new(scene.options);
+    let mut views = vec![];
+    let mut renders = vec![];
+    for (name, cam, truth) in &scene.views {
+        let f = r.render(&mesh, &mesh.positions, cam);
+        let bg = scene.options.background;
+        let (mut inter, mut uni, mut sum) = (0usize, 0usize, 0f64);
+        for (a, b) in f.rgb.chunks_exact(3).zip(truth.rgb.chunks_exact(3)) {
+            let (fa, fb) = (a != bg, b != bg);
+            if fa || fb {
+                uni += 1;
+            }
+            if fa && fb {
+                inter += 1;
+                sum += (0..3).map(|c| (a[c] as f64 - b[c] as f64).abs()).sum::<f64>() / 3.0;
+            }
+        }
+        views.push(ViewError {
+            view: name.clone(),
+            mae: (sum / inter.max(1) as f64) as f32,
+            iou: inter as f32 / uni.max(1) as f32,
+        });
+        renders.push(f);
+    }
+    Scored { landmarks, views, align, renders }
+}
+
+/// Personalise `generic` from the scene's photos with the given frontal landmarks, and score it.
+pub fn run(scene: &Scene, generic: &FaceModel, front68: &[[f32; 2]], opts: &Options) -> Result<(Fit, Scored)> {
+    let fit = personalize(generic, &scene.front, front68, &scene.side, None, opts)?;
+    let s = score(scene, &fit.model);
+    Ok((fit, s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn similarity_fit_recovers_a_known_transform() {
+        let src = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 3.0], [1.0, 1.0, 1.0]];
+        let r = crate::deform::rotation_yxz(0.3, -0.2, 0.1);
+        let t = Similarity { rotation: r, scale: 2.5, translation: [1.0, -2.0, 3.0] };
+        let dst: Vec<[f32; 3]> = src.iter().map(|p| t.apply(*p)).collect();
+        let f = similarity_fit(&src, &dst);
+        assert!((f.scale - 2.5).abs() < 1e-4, "{f:?}");
+        for (a, b) in src.iter().zip(&dst) {
+            assert!(crate::mesh::norm(sub(f.apply(*a), *b)) < 1e-4);
+        }
+    }
+}

@@ -1,0 +1,597 @@
+//! A personal face from two orthogonal photos (paper §V): a frontal photo with its 68 iBUG landmarks
+//! and a side photo whose silhouette gives the profile.
+//!
+//! 1. **Frontal mapping** ([`FrontMap`]): the frontal feature points (FDPs that the 68 landmarks define,
+//!    [`crate::binding::ibug68_fdp_recipe`]) are de-rotated (in-plane roll from a 2-D similarity fit) and
+//!    fitted per axis to the generic model's FDPs: `u = a_x·X + b_x` (a camera facing the subject sees
+//!    the subject's left, +x, on the image's right), `−v = a_y·Y + b_y`. The generic
+//!    model keeps its overall size (`c = √(a_x a_y)` pixels per model unit); `s_x = a_x / c` and
+//!    `s_y = a_y / c` are the **global x, y scales**.
+//! 2. **Profile mapping** ([`SideMap`]): profile features are found on the side photo's silhouette
+//!    ([`profile`]); their image rows are tied to the model's y through the five points both views see
+//!    (nose bridge, nose tip, subnasale, upper and lower lip ↔ iBUG 27, 30, 33, 51, 57) — the residual
+//!    of that fit is also the check that both photos show one person. Their depths, against the same
+//!    features on the generic model's own silhouette, give the **global z scale** `s_z`.
+//! 3. **Local transforms** ([`rbf`]): the residual offset of every frontal feature point (x, y) is
+//!    spread over the mesh by a 3-D biharmonic spline through all organs' points (eyes, brows, nose,
+//!    mouth, chin, face contour); then the residual depth of every profile feature against the warped
+//!    model's silhouette is spread by a compactly supported (Wendland) spline around the midline.
+//!    Vertices move, topology does not: the FDP binding (vertex / blend / surface points) stays valid and
+//!    the personal face animates like the generic one. Free-position points (7.1) move with the warp.
+//! 4. **Multi-direction texture mapping** ([`texture`]): a texture atlas in the model's UV layout, each
+//!    texel from the frontal photo where the surface normal is within 30° of the frontal view, else from
+//!    the profile photo (mirrored for the far side), cross-faded over ±10° around the 30° rule so no
+//!    seam shows; occluded texels fall back to the other view.
+//!
+//! [`eval`] scores the whole pipeline against the textured menpo3d scan rendered by known cameras;
+//! [`glb`] reads a personal model written as GLB back into an animatable [`FaceModel`].
+
+pub mod eval;
+pub mod glb;
+pub mod profile;
+pub mod rbf;
+pub mod texture;
+
+use crate::binding::{ibug68_fdp_recipe, BoundPoint};
+use crate::error::{AnimateError, Result};
+use crate::mesh::{norm, sub, FaceMesh};
+use crate::models::FaceModel;
+use fba::{fp, FeaturePoint};
+use image::RgbImage;
+use profile::{Facing, Profile, ProfileFeature};
+use rbf::{Kernel, Rbf};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Profile features that the frontal landmarks also show (iBUG 0-based index), for tying the two
+/// photos together.
+pub const SHARED_WITH_FRONT: [(ProfileFeature, usize); 5] = [
+    (ProfileFeature::NoseBridge, 27),
+    (ProfileFeature::NoseTip, 30),
+    (ProfileFeature::Subnasale, 33),
+    (ProfileFeature::UpperLip, 51),
+    (ProfileFeature::LowerLip, 57),
+];
+
+/// The points file of `mpeg4face personalize` (written with the detected points, read back with
+/// `--points` so a user can correct any of them): pixel coordinates, x right, y down, 0-based.
+/// ```json
+/// { "front": { "image": "f.jpg", "ibug68": [[x, y], ... 68 points] },
+///   "side":  { "image": "s.jpg", "facing": "left",
+///              "profile": { "nose_tip": [x, y], "subnasale": [x, y], ... } } }
+/// ```
+/// Profile names: forehead, nose_bridge, nose_tip, subnasale, upper_lip, stomion, lower_lip,
+/// chin_sulcus, chin. Anything missing in an override file is detected.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PointsFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front: Option<FrontPoints>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side: Option<SidePoints>,
+}
+
+/// Frontal photo points.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FrontPoints {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image: Option<String>,
+    /// The 68 iBUG landmarks (0-based order of the 300-W markup).
+    pub ibug68: Vec<[f32; 2]>,
+}
+
+/// Side photo points.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SidePoints {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub facing: Option<Facing>,
+    #[serde(default)]
+    pub profile: BTreeMap<ProfileFeature, [f32; 2]>,
+}
+
+impl PointsFile {
+    pub fn read(path: &std::path::Path) -> Result<PointsFile> {
+        let text = std::fs::read_to_string(path).map_err(|e| AnimateError::io(path, e))?;
+        let p: PointsFile = serde_json::from_str(&text)
+            .map_err(|e| AnimateError::parse(path, e.line(), e.to_string()))?;
+        if let Some(f) = &p.front {
+            if f.ibug68.len() != 68 {
+                return Err(AnimateError::parse(
+                    path,
+                    0,
+                    format!("\"front\".\"ibug68\" has {} points, expected 68", f.ibug68.len()),
+                ));
+            }
+        }
+        Ok(p)
+    }
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+}
+
+/// What to do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Apply the global x, y, z scales.
+    pub global: bool,
+    /// Apply the local (RBF) transforms.
+    pub local: bool,
+    /// Build the texture atlas (else the model is painted with skin colours).
+    pub texture: bool,
+    /// Atlas width and height in texels.
+    pub atlas_size: u32,
+    /// Background separation threshold of the side photo (RGB distance from the border colour).
+    pub segment_threshold: f32,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { global: true, local: true, texture: true, atlas_size: 1024, segment_threshold: 40.0 }
+    }
+}
+
+/// The frontal photo's camera, fitted: model (x, y) ↔ photo pixel (u, v), orthographic.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FrontMap {
+    /// In-plane roll of the face in the photo (radians).
+    pub roll: f32,
+    /// Pixels per model unit.
+    pub c: f32,
+    /// Global scales s_x, s_y of the generic model (s_x · s_y = 1).
+    pub sx: f32,
+    pub sy: f32,
+    pub bx: f32,
+    pub by: f32,
+}
+
+impl FrontMap {
+    /// Photo pixel of a model point (of the personal model).
+    pub fn project(&self, x: f32, y: f32) -> [f32; 2] {
+        let q = [self.c * x + self.bx, self.c * y + self.by];
+        let (s, c) = self.roll.sin_cos();
+        [c * q[0] - s * q[1], -(s * q[0] + c * q[1])]
+    }
+    /// Model (x, y) of a photo pixel.
+    pub fn unproject(&self, p: [f32; 2]) -> [f32; 2] {
+        let q = [p[0], -p[1]];
+        let (s, c) = self.roll.sin_cos();
+        let q = [c * q[0] + s * q[1], -s * q[0] + c * q[1]];
+        [(q[0] - self.bx) / self.c, (q[1] - self.by) / self.c]
+    }
+}
+
+/// The side photo's camera, fitted: model (z, y) ↔ photo pixel, orthographic.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SideMap {
+    pub facing: Facing,
+    /// v = alpha · y + beta.
+    pub alpha: f32,
+    pub beta: f32,
+    /// u = sign · c_s · (z + t), sign = +1 facing right.
+    pub t: f32,
+    /// Global z scale of the generic model.
+    pub sz: f32,
+}
+
+impl SideMap {
+    pub fn cs(&self) -> f32 {
+        -self.alpha
+    }
+    fn sign(&self) -> f32 {
+        if self.facing == Facing::Right {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+    /// Photo pixel of a model point.
+    pub fn project(&self, y: f32, z: f32) -> [f32; 2] {
+        [self.sign() * self.cs() * (z + self.t), self.alpha * y + self.beta]
+    }
+    /// Model (y, z) of a photo pixel.
+    pub fn unproject(&self, p: [f32; 2]) -> [f32; 2] {
+        [(p[1] - self.beta) / self.alpha, self.sign() * p[0] / self.cs() - self.t]
+    }
+    /// Which side of the head (sign of x) the side photo sees: facing right = the subject's right.
+    pub fn visible_sign(&self) -> f32 {
+        -self.sign()
+    }
+}
+
+/// Figures and warnings of one fit.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct FitReport {
+    pub scale: [f32; 3],
+    /// RMS distance (model units) of the globally scaled generic FDPs from the frontal ones (x, y).
+    pub front_rms_global: f32,
+    /// RMS (model units) of the side ↔ front y tie, and that relative to the nose-bridge–lower-lip span.
+    pub profile_tie_rms: f32,
+    pub profile_tie_relative: f32,
+    /// RMS depth (model units) of the subject's profile features from the global fit.
+    pub profile_depth_rms_global: f32,
+    pub facing: Option<Facing>,
+    pub warnings: Vec<String>,
+}
+
+/// A personalised model with the points it was fitted to.
+pub struct Fit {
+    pub model: FaceModel,
+    pub points: PointsFile,
+    pub front: FrontMap,
+    pub side: SideMap,
+    pub report: FitReport,
+}
+
+/// Relative side ↔ front tie residual above which the photos are taken to show different people.
+pub const DIFFERENT_PERSON_ERROR: f32 = 0.12;
+/// ... and above which a warning is given.
+pub const DIFFERENT_PERSON_WARNING: f32 = 0.06;
+
+/// Personalise `generic` from a frontal photo with its 68 landmarks and a side photo (whose profile is
+/// detected; `side_points` overrides facing and any profile feature).
+pub fn personalize(
+    generic: &FaceModel,
+    front: &RgbImage,
+    front_points: &[[f32; 2]],
+    side: &RgbImage,
+    side_points: Option<&SidePoints>,
+    opts: &Options,
+) -> Result<Fit> {
+    let mut report = FitReport::default();
+    check_front_points(front, front_points, &mut report)?;
+    let (mut mesh, mut binding, synthetic_eyes, candide_eyes) = skin_of(generic);
+    let generic_fdp = binding.positions(&mesh);
+
+    // --- 1. frontal mapping
+    let subj_fdp2: BTreeMap<FeaturePoint, [f32; 2]> = ibug68_fdp_recipe()
+        .into_iter()
+        .filter(|(f, _)| generic_fdp.contains_key(f))
+        .map(|(f, r)| {
+            let mut p = [0.0; 2];
+            for (i, w) in r {
+                p[0] += w * front_points[i][0];
+                p[1] += w * front_points[i][1];
+            }
+            (f, p)
+        })
+        .collect();
+    let fmap = fit_front(&subj_fdp2, &generic_fdp)?;
+    let subj_xy: BTreeMap<FeaturePoint, [f32; 2]> =
+        subj_fdp2.iter().map(|(f, p)| (*f, fmap.unproject(*p))).collect();
+
+    // --- 2. profile
+    let prof = side_profile(side, side_points, opts.segment_threshold)?;
+    report.facing = Some(prof.facing);
+    // tie rows to model y through the points both photos show
+    let mut pairs = vec![];
+    for (f, i) in SHARED_WITH_FRONT {
+        if let Some(p) = prof.points.get(&f) {
+            pairs.push((fmap.unproject(front_points[i])[1], p[1]));
+        }
+    }
+    let (alpha, beta, tie_rms_px) = fit_line(&pairs);
+    let tie_rms = tie_rms_px / alpha.abs();
+    if pairs.len() < 3 || !(alpha < 0.0) {
+        return Err(AnimateError::invalid(
+            "side photo",
+            "its profile points do not line up with the frontal landmarks (the face should be upright in both)",
+        ));
+    }
+    let span = {
+        let ys: Vec<f32> = pairs.iter().map(|p| p.0).collect();
+        ys.iter().copied().fold(f32::NEG_INFINITY, f32::max) - ys.iter().copied().fold(f32::INFINITY, f32::min)
+    };
+    report.profile_tie_rms = tie_rms;
+    report.profile_tie_relative = tie_rms / span.max(1e-6);
+    if report.profile_tie_relative > DIFFERENT_PERSON_ERROR {
+        return Err(AnimateError::invalid(
+            "front and side photos",
+            format!(
+                "the profile's proportions do not match the frontal face (nose bridge, nose tip, subnasale \
+                 and lips disagree by {:.0}% of their span, same-person photos agree within {:.0}%): are \
+                 they photos of the same person, both upright? Fix the points with --points if detection \
+                 went wrong",
+                100.0 * report.profile_tie_relative,
+                100.0 * DIFFERENT_PERSON_WARNING
+            ),
+        ));
+    }
+    if report.profile_tie_relative > DIFFERENT_PERSON_WARNING {
+        report.warnings.push(format!(
+            "the side profile matches the frontal face only within {:.0}% of the nose–lip span: check that \
+             both photos show the same person and the profile points are right",
+            100.0 * report.profile_tie_relative
+        ));
+    }
+    let cs = -alpha;
+    let sign = if prof.facing == Facing::Right { 1.0 } else { -1.0 };
+    let subj_profile: BTreeMap<ProfileFeature, [f32; 2]> = prof
+        .points
+        .iter()
+        .map(|(f, p)| (*f, [(p[1] - beta) / alpha, sign * p[0] / cs]))
+        .collect(); // (y, z + t)
+
+    // generic profile features
+    let pixel = {
+        let (lo, hi) = mesh.bounds();
+        (hi[1] - lo[1]) / 450.0
+    };
+    let gen_prof = model_profile(&mesh.positions, &mesh.triangles, pixel)?;
+    let mut zpairs = vec![];
+    for (f, g) in &gen_prof {
+        if let Some(s) = subj_profile.get(f) {
+            zpairs.push((g[1], s[1]));
+        }
+    }
+    if zpairs.len() < 3 {
+        return Err(AnimateError::invalid("side photo", "fewer than 3 profile features match the generic model's"));
+    }
+    // z + t = sz · Z  (fitted with offset: z' = sz Z + t)
+    let (sz, t, zrms) = fit_line(&zpairs);
+    if !(0.4..2.5).contains(&sz) {
+        return Err(AnimateError::invalid(
+            "side photo",
+            format!("the profile's depth is {sz:.2} × the generic face's: the profile points are wrong"),
+        ));
+    }
+    if !(0.7..1.4).contains(&sz) {
+        report.warnings.push(format!("unusual face depth: {sz:.2} × the generic face's"));
+    }
+    report.profile_depth_rms_global = zrms;
+    let smap = SideMap { facing: prof.facing, alpha, beta, t, sz };
+    let subj_yz: BTreeMap<ProfileFeature, [f32; 2]> =
+        subj_profile.iter().map(|(f, p)| (*f, [p[0], p[1] - t])).collect();
+    report.scale = [fmap.sx, fmap.sy, sz];
+
+    // --- 3. deform
+    let s = if opts.global { [fmap.sx, fmap.sy, sz] } else { [1.0; 3] };
+    let scale_p = |p: [f32; 3]| [p[0] * s[0], p[1] * s[1], p[2] * s[2]];
+    for p in &mut mesh.positions {
+        *p = scale_p(*p);
+    }
+    let mut free: Vec<(FeaturePoint, [f32; 3])> = binding
+        .points
+        .iter()
+        .filter_map(|(f, b)| if let BoundPoint::Position { position } = b { Some((*f, scale_p(*position))) } else { None })
+        .collect();
+    let scaled_fdp = binding.positions(&mesh);
+    report.front_rms_global = rms(subj_xy.iter().map(|(f, q)| {
+        let g = scaled_fdp[f];
+        ((g[0] - q[0]).powi(2) + (g[1] - q[1]).powi(2)).sqrt()
+    }));
+    if opts.local {
+        let centres: Vec<[f32; 3]> = subj_xy.keys().map(|f| scaled_fdp[f]).collect();
+        let values: Vec<Vec<f32>> =
+            subj_xy.iter().map(|(f, q)| vec![q[0] - scaled_fdp[f][0], q[1] - scaled_fdp[f][1]]).collect();
+        let warp = Rbf::fit(&centres, &values, Kernel::Biharmonic, 0.0)?;
+        let apply = |p: &mut [f32; 3]| {
+            let d = warp.eval(*p);
+            p[0] += d[0];
+            p[1] += d[1];
+        };
+        mesh.positions.iter_mut().for_each(apply);
+        free.iter_mut().for_each(|(_, p)| apply(p));
+        // depth along the profile, against the warped model's silhouette
+        let (m, map) = profile::mesh_side_mask(&mesh.positions, &mesh.triangles, pixel);
+        let reach = |y: f32| -> Option<f32> {
+            let row = ((map[1] - y) / map[2]).round();
+            if row < 0.0 || row as usize >= m.height {
+                return None;
+            }
+            let row = row as usize;
+            m.data[row * m.width..(row + 1) * m.width].iter().rposition(|&b| b).map(|x| map[0] + x as f32 * map[2])
+        };
+        let fdp_now = binding.positions(&mesh);
+        let mids: Vec<f32> = [fp(9, 3), fp(9, 15), fp(8, 1), fp(8, 2), fp(2, 1), fp(9, 12)]
+            .iter()
+            .filter_map(|f| fdp_now.get(f).map(|p| p[0]))
+            .collect();
+        let x_mid = mids.iter().sum::<f32>() / mids.len().max(1) as f32;
+        let mut centres = vec![];
+        let mut values = vec![];
+        for q in subj_yz.values() {
+            if let Some(z) = reach(q[0]) {
+                centres.push([x_mid, q[0], z]);
+                values.push(vec![q[1] - z]);
+            }
+        }
+        if centres.len() >= 3 {
+            let es0 = norm(sub(fdp_now[&fp(3, 5)], fdp_now[&fp(3, 6)]));
+            let depth = Rbf::fit(&centres, &values, Kernel::Wendland { radius: 1.1 * es0 as f64 }, 0.0)?;
+            for p in &mut mesh.positions {
+                p[2] += depth.eval(*p)[0];
+            }
+            for (_, p) in &mut free {
+                p[2] += depth.eval(*p)[0];
+            }
+        }
+    }
+    for (f, p) in free {
+        binding.points.insert(f, BoundPoint::Position { position: p });
+    }
+
+    // --- 4. texture
+    if opts.texture {
+        if mesh.uv_triangles.is_none() {
+            texture::cylindrical_uvs(&mut mesh);
+        }
+        let atlas = texture::build_atlas(&mesh, front, &fmap, side, &smap, opts.atlas_size);
+        mesh.texture = Some(atlas);
+        mesh.colors = None;
+    } else {
+        mesh.texture = None;
+    }
+    mesh.name = format!("personal-{}", generic.mesh.name);
+    binding.model = mesh.name.clone();
+    binding.source = format!("{} personalised from two photos (paper §V)", binding.source);
+    let mut model = FaceModel::assemble(mesh, binding, synthetic_eyes, !opts.texture)?;
+    if let Some(eyes) = candide_eyes {
+        model.eyes = eyes;
+    }
+    let points = PointsFile {
+        front: Some(FrontPoints { image: None, ibug68: front_points.to_vec() }),
+        side: Some(SidePoints { image: None, facing: Some(prof.facing), profile: prof.points.clone() }),
+    };
+    Ok(Fit { model, points, front: fmap, side: smap, report })
+}
+
+/// The profile of a side photo: detected on its silhouette, then overridden by `side_points` (facing
+/// and any feature); checked for the features the fit needs.
+pub fn side_profile(side: &RgbImage, side_points: Option<&SidePoints>, threshold: f32) -> Result<Profile> {
+    let mask = profile::segment_photo(side, threshold)?;
+    let facing = side_points.and_then(|s| s.facing);
+    let mut prof = match profile::find_profile(&mask, facing, "side photo") {
+        Ok(p) => p,
+        Err(e) => match side_points {
+            // a complete manual profile needs no detection
+            Some(s) if s.facing.is_some() && ProfileFeature::REQUIRED.iter().all(|f| s.profile.contains_key(f)) => {
+                Profile { facing: s.facing.unwrap_or(Facing::Right), points: BTreeMap::new() }
+            }
+            _ => return Err(e),
+        },
+    };
+    if let Some(s) = side_points {
+        for (f, p) in &s.profile {
+            prof.points.insert(*f, *p);
+        }
+    }
+    profile::check_profile(&prof, "side photo")?;
+    Ok(prof)
+}
+
+/// The generic model's skin (vertices from its source file, triangles among them), its binding,
+/// whether its eyes were synthetic (then they are rebuilt on the personal face), and modelled eyes to
+/// keep (Candide-3's own eye vertices).
+fn skin_of(m: &FaceModel) -> (FaceMesh, crate::binding::FdpBinding, bool, Option<Vec<crate::models::Eyeball>>) {
+    let n = m.skin_vertices as u32;
+    let mut mesh = m.mesh.clone();
+    mesh.positions.truncate(m.skin_vertices);
+    let keep: Vec<bool> = mesh.triangles.iter().map(|t| t.iter().all(|&v| v < n)).collect();
+    let mut k = keep.iter();
+    mesh.triangles.retain(|_| *k.next().unwrap_or(&false));
+    if let Some(uvt) = &mut mesh.uv_triangles {
+        let mut k = keep.iter();
+        uvt.retain(|_| *k.next().unwrap_or(&false));
+    }
+    if let Some(c) = &mut mesh.colors {
+        c.truncate(m.skin_vertices);
+    }
+    mesh.texture = None;
+    let synthetic = m.eyes.iter().any(|e| e.vertices.iter().any(|&v| v >= n));
+    let own = (!m.eyes.is_empty() && !synthetic).then(|| m.eyes.clone());
+    (mesh, m.binding.clone(), synthetic, own)
+}
+
+fn check_front_points(img: &RgbImage, pts: &[[f32; 2]], report: &mut FitReport) -> Result<()> {
+    let what = "frontal photo landmarks";
+    if pts.len() != 68 {
+        return Err(AnimateError::invalid(what, format!("expected 68 iBUG landmarks, got {}", pts.len())));
+    }
+    let (w, h) = (img.width() as f32, img.height() as f32);
+    if let Some(i) = pts.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        return Err(AnimateError::invalid(what, format!("landmark {i} is not finite")));
+    }
+    let outside = pts.iter().filter(|p| p[0] < -0.1 * w || p[0] > 1.1 * w || p[1] < -0.1 * h || p[1] > 1.1 * h).count();
+    if outside > 0 {
+        return Err(AnimateError::invalid(what, format!("{outside} landmarks lie outside the {w}×{h} image")));
+    }
+    let d = |a: usize, b: usize| ((pts[a][0] - pts[b][0]).powi(2) + (pts[a][1] - pts[b][1]).powi(2)).sqrt();
+    let iod = d(36, 45);
+    if iod < 20.0 {
+        return Err(AnimateError::invalid(what, format!("the face is too small ({iod:.0} px between the eye corners, need ≥ 20)")));
+    }
+    // a turned head: the nose tip sits closer to one eye
+    let (l, r) = (d(30, 45), d(30, 36));
+    let ratio = l.max(r) / l.min(r).max(1e-6);
+    if ratio > 1.8 {
+        return Err(AnimateError::invalid(
+            what,
+            format!("the face is turned (nose tip {ratio:.1}× nearer one eye than the other): the frontal photo must face the camera"),
+        ));
+    }
+    if ratio > 1.3 {
+        report.warnings.push(format!(
+            "the frontal face looks turned (nose tip {ratio:.2}× nearer one eye): the fit assumes a frontal view"
+        ));
+    }
+    Ok(())
+}
+
+fn fit_front(subj: &BTreeMap<FeaturePoint, [f32; 2]>, generic: &BTreeMap<FeaturePoint, [f32; 3]>) -> Result<FrontMap> {
+    if subj.len() < 10 {
+        return Err(AnimateError::invalid("frontal photo", "fewer than 10 feature points match the model's binding"));
+    }
+    let q: Vec<[f64; 2]> = subj.values().map(|p| [p[0] as f64, -p[1] as f64]).collect();
+    let g: Vec<[f64; 2]> = subj.keys().map(|f| [generic[f][0] as f64, generic[f][1] as f64]).collect();
+    let n = q.len() as f64;
+    let mean = |v: &[[f64; 2]]| {
+        let s = v.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
+        [s[0] / n, s[1] / n]
+    };
+    let (qm, gm) = (mean(&q), mean(&g));
+    // roll: argument of Σ q̃ · conj(g̃) (complex least squares)
+    let (mut re, mut im) = (0.0, 0.0);
+    for (a, b) in q.iter().zip(&g) {
+        let (a, b) = ([a[0] - qm[0], a[1] - qm[1]], [b[0] - gm[0], b[1] - gm[1]]);
+        re += a[0] * b[0] + a[1] * b[1];
+        im += a[1] * b[0] - a[0] * b[1];
+    }
+    let roll = im.atan2(re);
+    let (s, c) = roll.sin_cos();
+    let qr: Vec<[f64; 2]> = q.iter().map(|p| [c * p[0] + s * p[1], -s * p[0] + c * p[1]]).collect();
+    let axis = |k: usize| fit_line(&qr.iter().zip(&g).map(|(a, b)| (b[k] as f32, a[k] as f32)).collect::<Vec<_>>());
+    let (ax, bx, _) = axis(0);
+    let (ay, by, _) = axis(1);
+    if !(ax > 0.0 && ay > 0.0) {
+        return Err(AnimateError::invalid(
+            "frontal photo landmarks",
+            "they are mirrored or upside down relative to the face model",
+        ));
+    }
+    let cc = (ax * ay).sqrt();
+    let (sx, sy) = (ax / cc, ay / cc);
+    if !(0.6..1.6).contains(&(sx / sy)) {
+        return Err(AnimateError::invalid(
+            "frontal photo landmarks",
+            format!("the face is {:.2}× as wide (relative to its height) as the generic face: not a frontal face", sx / sy),
+        ));
+    }
+    Ok(FrontMap { roll: roll as f32, c: cc, sx, sy, bx, by })
+}
+
+/// Least-squares line y = a x + b through (x, y) pairs, with the RMS residual (in y).
+fn fit_line(pairs: &[(f32, f32)]) -> (f32, f32, f32) {
+    let n = pairs.len() as f64;
+    if n < 2.0 {
+        return (f32::NAN, f32::NAN, f32::NAN);
+    }
+    let (mx, my) = pairs.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 as f64, a.1 + p.1 as f64));
+    let (mx, my) = (mx / n, my / n);
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for p in pairs {
+        sxy += (p.0 as f64 - mx) * (p.1 as f64 - my);
+        sxx += (p.0 as f64 - mx).powi(2);
+    }
+    let a = if sxx > 0.0 { sxy / sxx } else { f64::NAN };
+    let b = my - a * mx;
+    let r = (pairs.iter().map(|p| (p.1 as f64 - a * p.0 as f64 - b).powi(2)).sum::<f64>() / n).sqrt();
+    (a as f32, b as f32, r as f32)
+}
+
+fn rms(v: impl Iterator<Item = f32>) -> f32 {
+    let (s, n) = v.fold((0.0f64, 0usize), |a, x| (a.0 + (x as f64).powi(2), a.1 + 1));
+    (s / n.max(1) as f64).sqrt() as f32
+}
+
+/// Profile features of a mesh (model (y, z) per feature), from its orthographic side silhouette.
+pub fn model_profile(
+    positions: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    pixel: f32,
+) -> Result<BTreeMap<ProfileFeature, [f32; 2]>> {
+    let (mask, map) = profile::mesh_side_mask(positions, triangles, pixel);
+    let p = profile::find_profile(&mask, Some(Facing::Right), "generic model's profile")?;
+    Ok(p.points.iter().map(|(f, q)| (*f, [map[1] - q[1] * map[2], map[0] + q[0] * map[2]])).collect())
+}

@@ -1,0 +1,119 @@
+//! Ground-truth evaluation of `mpeg4face personalize` (paper §V) on the textured menpo3d scan:
+//! `cargo run --release -p mpeg4face --example personalize_eval [-- OUT_DIR]`.
+//!
+//! Renders the scan from the front and its right profile, finds the 68 landmarks of the frontal
+//! image with the tracker's detector + ERT, personalises the MediaPipe canonical face and prints the
+//! 3-D landmark error (mm, after similarity alignment) and the photometric error of unseen 45° views,
+//! for the generic face, global scaling only, and global + local transforms; with the projected true
+//! landmarks instead of detected ones as an oracle row. Writes pictures to OUT_DIR if given.
+
+use animate::personalize::{eval, Options};
+use animate::{FaceModel, Frame, RenderOptions, Renderer};
+use std::path::PathBuf;
+
+fn main() -> anyhow::Result<()> {
+    let data = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"));
+    let out = std::env::args().nth(1).map(PathBuf::from);
+    let scene = eval::james_scene(&data, 512)?;
+    let predictor = track::ert::ShapePredictor::load(track::ert::ShapePredictor::default_path())?;
+    let rgb = scene.front.clone();
+    let det = track::detect::photo::landmarks_on_photo(&rgb, &predictor)
+        .map_err(anyhow::Error::msg)?
+        .ok_or_else(|| anyhow::anyhow!("no face found in the rendered frontal image"))?;
+    let detected = det.landmarks.points.clone();
+    let nme = detected
+        .iter()
+        .zip(&scene.front_truth68)
+        .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
+        .sum::<f32>()
+        / 68.0;
+    println!("frontal landmarks: detector+ERT mean distance from the projected scan landmarks {nme:.2} px");
+    if let Some(dir) = &out {
+        std::fs::create_dir_all(dir)?;
+        let mut f = Frame { width: rgb.width(), height: rgb.height(), rgb: rgb.as_raw().clone() };
+        animate::compose::draw_points(&mut f, &scene.front_truth68, 2.0, [0, 255, 0]);
+        animate::compose::draw_points(&mut f, &detected, 2.0, [255, 0, 0]);
+        f.save_png(&dir.join("front-landmarks.png"))?;
+        let im = |i: &image::RgbImage| Frame { width: i.width(), height: i.height(), rgb: i.as_raw().clone() };
+        im(&scene.front).save_png(&dir.join("front.png"))?;
+        im(&scene.side).save_png(&dir.join("side.png"))?;
+        let m = animate::personalize::profile::segment_photo(&scene.side, 40.0)?;
+        for y in [200usize, 240, 260, 290] {
+            let row = &m.data[y * m.width..(y + 1) * m.width];
+            eprintln!("DBG row {y}: first {:?} last {:?} px358 {:?}", row.iter().position(|&b| b), row.iter().rposition(|&b| b), scene.side.get_pixel(358, y as u32));
+        }
+        let rgb: Vec<u8> = m.data.iter().flat_map(|&b| if b { [255u8; 3] } else { [0u8; 3] }).collect();
+        Frame { width: m.width as u32, height: m.height as u32, rgb }.save_png(&dir.join("side-mask.png"))?;
+        for (name, _, f) in &scene.views {
+            f.save_png(&dir.join(format!("scan-{name}.png")))?;
+        }
+    }
+    let generic = FaceModel::canonical(&data)?;
+    if let Some(dir) = &out {
+        let n = generic.skin_vertices as u32;
+        let tris: Vec<[u32; 3]> = generic.mesh.triangles.iter().filter(|t| t.iter().all(|&v| v < n)).copied().collect();
+        let (m, _) = animate::personalize::profile::mesh_side_mask(&generic.mesh.positions, &tris, 0.04);
+        let rgb: Vec<u8> = m.data.iter().flat_map(|&b| if b { [255u8; 3] } else { [0u8; 3] }).collect();
+        Frame { width: m.width as u32, height: m.height as u32, rgb }.save_png(&dir.join("generic-mask.png"))?;
+    }
+    let rows: [(&str, Options, &[[f32; 2]]); 4] = [
+        ("generic (no fit)", Options { global: false, local: false, ..Default::default() }, &detected),
+        ("global scale only", Options { local: false, ..Default::default() }, &detected),
+        ("global + local", Options::default(), &detected),
+        ("global + local, true 2-D landmarks", Options::default(), &scene.front_truth68),
+    ];
+    println!(
+        "{:<36} {:>9} {:>9} {:>9} {:>9} | {:>8} {:>6} | {:>8} {:>6}",
+        "model", "mean mm", "rms mm", "max mm", "rms z mm", "MAE R45", "IoU", "MAE L45", "IoU"
+    );
+    let mut pictures: Vec<(String, Frame)> = vec![];
+    for (name, opts, pts) in rows {
+        let t0 = std::time::Instant::now();
+        let (fit, s) = eval::run(&scene, &generic, pts, &opts)?;
+        let l = s.landmarks;
+        println!(
+            "{:<36} {:>9.2} {:>9.2} {:>9.2} {:>9.2} | {:>8.1} {:>6.3} | {:>8.1} {:>6.3}   ({:.1} s; scale {:.3} {:.3} {:.3})",
+            name,
+            l.mean_mm,
+            l.rms_mm,
+            l.max_mm,
+            l.rms_depth_mm,
+            s.views[0].mae,
+            s.views[0].iou,
+            s.views[1].mae,
+            s.views[1].iou,
+            t0.elapsed().as_secs_f32(),
+            fit.report.scale[0],
+            fit.report.scale[1],
+            fit.report.scale[2],
+        );
+        for w in &fit.report.warnings {
+            println!("  warning: {w}");
+        }
+        if name == "global + local" || name == "generic (no fit)" {
+            let tag = if name == "generic (no fit)" { "generic" } else { "fitted" };
+            for (k, f) in s.renders.iter().enumerate() {
+                pictures.push((format!("{tag}-{}", scene.views[k].0), f.clone()));
+            }
+            if tag == "fitted" {
+                let mut m = fit.model.mesh.clone();
+                m.transform(&s.align);
+                let mut shape = m.clone();
+                shape.texture = None;
+                shape.colors = None;
+                let mut r = Renderer::new(RenderOptions { width: 512, height: 512, supersample: 2, ..Default::default() });
+                let cam = &scene.views[0].1;
+                pictures.push(("fitted-shape-right45".into(), r.render(&shape, &shape.positions, cam)));
+                let tex = fit.model.mesh.texture.clone().unwrap();
+                pictures.push(("atlas".into(), Frame { width: tex.width, height: tex.height, rgb: tex.rgb }));
+            }
+        }
+    }
+    if let Some(dir) = out {
+        for (name, f) in &pictures {
+            f.save_png(&dir.join(format!("{name}.png")))?;
+        }
+        println!("pictures written to {}", dir.display());
+    }
+    Ok(())
+}

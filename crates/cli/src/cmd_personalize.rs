@@ -1,0 +1,207 @@
+//! `mpeg4face personalize --front f.jpg --side s.jpg -o me.glb`: a personal 3-D face from a frontal
+//! and a profile photo (paper §V; geometry and texture in `animate::personalize`).
+//!
+//! The frontal photo's 68 landmarks come from the tracker's detector + ERT
+//! (`track::detect::photo`); the profile from the side photo's silhouette. Every point used is written
+//! to a points file (`<output>.points.json` unless `--write-points` says otherwise) in the format
+//! `--points` reads, so a wrong point can be corrected by hand and the command rerun — the paper's
+//! interactive correction step.
+
+use crate::exit::user;
+use animate::personalize::{self, glb, Options, PointsFile, SidePoints};
+use animate::{FaceModel, ModelChoice};
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub struct PersonalizeArgs {
+    /// Frontal photo (JPEG / PNG) of the face, looking into the camera.
+    #[arg(long)]
+    pub front: PathBuf,
+    /// Profile photo (left or right, detected) against a plain background.
+    #[arg(long)]
+    pub side: PathBuf,
+    /// Output GLB (textured, with the FDP binding embedded: `mpeg4face animate x.fap --model me.glb`).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Also write a textured Wavefront OBJ (+ .mtl + .png) for other tools.
+    #[arg(long)]
+    pub obj: Option<PathBuf>,
+    /// Points file overriding any detected point (the format this command writes).
+    #[arg(long)]
+    pub points: Option<PathBuf>,
+    /// Where to write the points used (default: `<output>.points.json`).
+    #[arg(long)]
+    pub write_points: Option<PathBuf>,
+    /// Generic model to personalise: canonical (default), candide, arkit, or an OBJ with a binding.
+    #[arg(long, default_value = "canonical")]
+    pub model: String,
+    /// Texture atlas size in texels.
+    #[arg(long, default_value_t = 1024)]
+    pub atlas_size: u32,
+    /// The dlib 68-point shape predictor.
+    #[arg(long, default_value_os_t = track::ert::ShapePredictor::default_path())]
+    pub predictor: PathBuf,
+    /// The shared data folder (models3d/...).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Print a JSON summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn load_photo(p: &Path, what: &str) -> anyhow::Result<image::RgbImage> {
+    Ok(image::open(p).map_err(|e| user(format!("{what} {}: {e}", p.display())))?.to_rgb8())
+}
+
+fn data_dir(arg: &Option<PathBuf>) -> PathBuf {
+    if let Some(d) = arg {
+        return d.clone();
+    }
+    if let Ok(d) = std::env::var("MPEG4FACE_DATA") {
+        return PathBuf::from(d);
+    }
+    for c in ["../shared/data", "shared/data", "../../shared/data"] {
+        if Path::new(c).join("models3d").is_dir() {
+            return PathBuf::from(c);
+        }
+    }
+    PathBuf::from("../shared/data")
+}
+
+fn write_points(path: &Path, pts: &PointsFile) -> anyhow::Result<()> {
+    fba::atomic::write_atomic(path, pts.to_json().as_bytes()).map_err(|e| user(format!("{}: {e}", path.display())))?;
+    Ok(())
+}
+
+pub fn run(args: &PersonalizeArgs) -> anyhow::Result<()> {
+    if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb")) {
+        return Err(user(format!("-o {}: the output must be a .glb file", args.output.display())));
+    }
+    let front = load_photo(&args.front, "frontal photo")?;
+    let side = load_photo(&args.side, "side photo")?;
+    let overrides = match &args.points {
+        Some(p) => PointsFile::read(p).map_err(user)?,
+        None => PointsFile::default(),
+    };
+    let points_out = args.write_points.clone().unwrap_or_else(|| args.output.with_extension("points.json"));
+    let data = data_dir(&args.data);
+    let choice: ModelChoice = args.model.parse().map_err(user)?;
+    let generic = FaceModel::load(&choice, &data)
+        .map_err(|e| user(format!("loading model {:?} (data folder {}): {e}", args.model, data.display())))?;
+
+    let front68: Vec<[f32; 2]> = match &overrides.front {
+        Some(f) => f.ibug68.clone(),
+        None => {
+            let predictor = track::ert::ShapePredictor::load(&args.predictor).map_err(user)?;
+            let found = track::detect::photo::landmarks_on_photo(&front, &predictor).map_err(user)?;
+            let Some(found) = found else {
+                return Err(user(format!(
+                    "frontal photo {}: no face found (the photo must show the face from the front; a \
+                     profile photo goes to --side). Landmarks can also be given with --points",
+                    args.front.display()
+                )));
+            };
+            if found.faces > 1 {
+                eprintln!("warning: {}: {} faces found, using the largest", args.front.display(), found.faces);
+            }
+            found.landmarks.points
+        }
+    };
+    let side_over: Option<&SidePoints> = overrides.side.as_ref();
+    let opts = Options { atlas_size: args.atlas_size, ..Default::default() };
+    let fit = match personalize::personalize(&generic, &front, &front68, &side, side_over, &opts) {
+        Ok(f) => f,
+        Err(e) => {
+            // write what was found so the user can correct it
+            let prof = personalize::side_profile(&side, side_over, opts.segment_threshold).ok();
+            let pts = PointsFile {
+                front: Some(personalize::FrontPoints { image: Some(args.front.display().to_string()), ibug68: front68 }),
+                side: Some(SidePoints {
+                    image: Some(args.side.display().to_string()),
+                    facing: prof.as_ref().map(|p| p.facing),
+                    profile: prof.map(|p| p.points).unwrap_or_default(),
+                }),
+            };
+            write_points(&points_out, &pts)?;
+            return Err(user(format!(
+                "{e} (the points found so far are in {}; correct them and rerun with --points)",
+                points_out.display()
+            )));
+        }
+    };
+    for w in &fit.report.warnings {
+        eprintln!("warning: {w}");
+    }
+    let mut pts = fit.points.clone();
+    if let Some(f) = &mut pts.front {
+        f.image = Some(args.front.display().to_string());
+    }
+    if let Some(s) = &mut pts.side {
+        s.image = Some(args.side.display().to_string());
+    }
+    write_points(&points_out, &pts)?;
+    let summary = glb::write_glb_model(&fit.model, &args.output).map_err(user)?;
+    if let Some(obj) = &args.obj {
+        write_obj(&fit.model, obj)?;
+    }
+    let r = &fit.report;
+    if args.json {
+        let j = serde_json::json!({
+            "output": args.output, "points": points_out, "obj": args.obj,
+            "vertices": summary.vertices, "bytes": summary.bytes,
+            "report": r, "front_map": fit.front, "side_map": fit.side,
+        });
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        println!(
+            "{}: personal face ({} vertices, {} KB), global scale x {:.3} y {:.3} z {:.3}, profile facing {:?}, \
+             front/side agreement {:.1}% of the nose–lip span; points in {}",
+            args.output.display(),
+            summary.vertices,
+            summary.bytes / 1024,
+            r.scale[0],
+            r.scale[1],
+            r.scale[2],
+            r.facing.unwrap_or(personalize::profile::Facing::Right),
+            100.0 * r.profile_tie_relative,
+            points_out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Textured OBJ + MTL + PNG of the personal face (for other tools; the GLB is the animatable file).
+fn write_obj(model: &FaceModel, path: &Path) -> anyhow::Result<()> {
+    use std::fmt::Write;
+    let m = &model.mesh;
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "face".into());
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let mut s = String::new();
+    let _ = writeln!(s, "# personal face written by mpeg4face personalize\nmtllib {stem}.mtl\nusemtl skin");
+    for p in &m.positions {
+        let _ = writeln!(s, "v {} {} {}", p[0], p[1], p[2]);
+    }
+    for q in &m.uvs {
+        let _ = writeln!(s, "vt {} {}", q[0], q[1]);
+    }
+    for (t, tri) in m.triangles.iter().enumerate() {
+        match &m.uv_triangles {
+            Some(u) => {
+                let u = u[t];
+                let _ = writeln!(s, "f {}/{} {}/{} {}/{}", tri[0] + 1, u[0] + 1, tri[1] + 1, u[1] + 1, tri[2] + 1, u[2] + 1);
+            }
+            None => {
+                let _ = writeln!(s, "f {} {} {}", tri[0] + 1, tri[1] + 1, tri[2] + 1);
+            }
+        }
+    }
+    let mut mtl = "newmtl skin\nKd 1 1 1\n".to_string();
+    if let Some(tex) = &m.texture {
+        let png = dir.join(format!("{stem}.png"));
+        animate::Frame { width: tex.width, height: tex.height, rgb: tex.rgb.clone() }.save_png(&png).map_err(user)?;
+        let _ = writeln!(mtl, "map_Kd {stem}.png");
+    }
+    fba::atomic::write_atomic(&dir.join(format!("{stem}.mtl")), mtl.as_bytes()).map_err(user)?;
+    fba::atomic::write_atomic(path, s.as_bytes()).map_err(user)?;
+    Ok(())
+}

@@ -1,0 +1,32 @@
+//! 68 landmarks on one still photo: the largest face found by dlib's HOG detector (SeetaFace when HOG
+//! finds none), mapped to dlib's box convention, then dlib's 68-point ERT — the same chain that
+//! `mpeg4face eval-landmarks` scores.
+
+use super::hog::HogDetector;
+use super::{FaceDetector, FallbackDetector, SeetaDetector};
+use crate::ert::{grey_like_dlib, ShapePredictor};
+use crate::landmarks::{FaceBox, Landmarks68};
+use image::RgbImage;
+
+/// The landmarks of the largest face of a photo.
+#[derive(Debug, Clone)]
+pub struct PhotoLandmarks {
+    pub landmarks: Landmarks68,
+    /// The detector's box (its own convention).
+    pub face: FaceBox,
+    /// How many faces the detector found.
+    pub faces: usize,
+}
+
+/// Detect the largest face of `rgb` and its 68 landmarks; `Ok(None)` if there is no face.
+pub fn landmarks_on_photo(rgb: &RgbImage, predictor: &ShapePredictor) -> Result<Option<PhotoLandmarks>, String> {
+    let hog = HogDetector::new().map_err(|e| e.to_string())?;
+    let seeta = SeetaDetector::new().map_err(|e| e.to_string())?;
+    let mut det = FallbackDetector { primary: Box::new(hog), fallback: Box::new(seeta) };
+    let grey = super::to_grey(rgb);
+    let faces = det.detect(&grey);
+    let Some(face) = faces.first() else { return Ok(None) };
+    let b = det.dlib_adapter().apply(&face.face);
+    let landmarks = predictor.predict(&grey_like_dlib(rgb), &b);
+    Ok(Some(PhotoLandmarks { landmarks, face: face.face, faces: faces.len() }))
+}
