@@ -34,28 +34,15 @@ fn main() -> anyhow::Result<()> {
         animate::compose::draw_points(&mut f, &scene.front_truth68, 2.0, [0, 255, 0]);
         animate::compose::draw_points(&mut f, &detected, 2.0, [255, 0, 0]);
         f.save_png(&dir.join("front-landmarks.png"))?;
-        let im = |i: &image::RgbImage| Frame { width: i.width(), height: i.height(), rgb: i.as_raw().clone() };
+        let im =
+            |i: &image::RgbImage| Frame { width: i.width(), height: i.height(), rgb: i.as_raw().clone() };
         im(&scene.front).save_png(&dir.join("front.png"))?;
         im(&scene.side).save_png(&dir.join("side.png"))?;
-        let m = animate::personalize::profile::segment_photo(&scene.side, 40.0)?;
-        for y in [200usize, 240, 260, 290] {
-            let row = &m.data[y * m.width..(y + 1) * m.width];
-            eprintln!("DBG row {y}: first {:?} last {:?} px358 {:?}", row.iter().position(|&b| b), row.iter().rposition(|&b| b), scene.side.get_pixel(358, y as u32));
-        }
-        let rgb: Vec<u8> = m.data.iter().flat_map(|&b| if b { [255u8; 3] } else { [0u8; 3] }).collect();
-        Frame { width: m.width as u32, height: m.height as u32, rgb }.save_png(&dir.join("side-mask.png"))?;
         for (name, _, f) in &scene.views {
             f.save_png(&dir.join(format!("scan-{name}.png")))?;
         }
     }
     let generic = FaceModel::canonical(&data)?;
-    if let Some(dir) = &out {
-        let n = generic.skin_vertices as u32;
-        let tris: Vec<[u32; 3]> = generic.mesh.triangles.iter().filter(|t| t.iter().all(|&v| v < n)).copied().collect();
-        let (m, _) = animate::personalize::profile::mesh_side_mask(&generic.mesh.positions, &tris, 0.04);
-        let rgb: Vec<u8> = m.data.iter().flat_map(|&b| if b { [255u8; 3] } else { [0u8; 3] }).collect();
-        Frame { width: m.width as u32, height: m.height as u32, rgb }.save_png(&dir.join("generic-mask.png"))?;
-    }
     let rows: [(&str, Options, &[[f32; 2]]); 4] = [
         ("generic (no fit)", Options { global: false, local: false, ..Default::default() }, &detected),
         ("global scale only", Options { local: false, ..Default::default() }, &detected),
@@ -101,7 +88,12 @@ fn main() -> anyhow::Result<()> {
                 let mut shape = m.clone();
                 shape.texture = None;
                 shape.colors = None;
-                let mut r = Renderer::new(RenderOptions { width: 512, height: 512, supersample: 2, ..Default::default() });
+                let mut r = Renderer::new(RenderOptions {
+                    width: 512,
+                    height: 512,
+                    supersample: 2,
+                    ..Default::default()
+                });
                 let cam = &scene.views[0].1;
                 pictures.push(("fitted-shape-right45".into(), r.render(&shape, &shape.positions, cam)));
                 let tex = fit.model.mesh.texture.clone().unwrap();

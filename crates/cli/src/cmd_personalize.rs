@@ -69,7 +69,8 @@ fn data_dir(arg: &Option<PathBuf>) -> PathBuf {
 }
 
 fn write_points(path: &Path, pts: &PointsFile) -> anyhow::Result<()> {
-    fba::atomic::write_atomic(path, pts.to_json().as_bytes()).map_err(|e| user(format!("{}: {e}", path.display())))?;
+    fba::atomic::write_atomic(path, pts.to_json().as_bytes())
+        .map_err(|e| user(format!("{}: {e}", path.display())))?;
     Ok(())
 }
 
@@ -89,10 +90,26 @@ pub fn run(args: &PersonalizeArgs) -> anyhow::Result<()> {
     let generic = FaceModel::load(&choice, &data)
         .map_err(|e| user(format!("loading model {:?} (data folder {}): {e}", args.model, data.display())))?;
 
+    let predictor = track::ert::ShapePredictor::load(&args.predictor).map_err(user)?;
+    let side_is_profile = overrides.side.as_ref().is_some_and(|s| s.facing.is_some());
+    if !side_is_profile {
+        // a frontal face in the side photo: both eyes at similar distances from the nose tip
+        if let Some(f) = track::detect::photo::landmarks_on_photo(&side, &predictor).map_err(user)? {
+            let p = &f.landmarks.points;
+            let d = |a: usize, b: usize| ((p[a][0] - p[b][0]).powi(2) + (p[a][1] - p[b][1]).powi(2)).sqrt();
+            let ratio = d(30, 45).max(d(30, 36)) / d(30, 45).min(d(30, 36)).max(1e-6);
+            if ratio < 1.25 {
+                return Err(user(format!(
+                    "side photo {}: it shows a frontal face (nose tip as far from both eyes, ratio {ratio:.2}); \
+                     the side photo must be a profile (set \"side\".\"facing\" in --points to override)",
+                    args.side.display()
+                )));
+            }
+        }
+    }
     let front68: Vec<[f32; 2]> = match &overrides.front {
         Some(f) => f.ibug68.clone(),
         None => {
-            let predictor = track::ert::ShapePredictor::load(&args.predictor).map_err(user)?;
             let found = track::detect::photo::landmarks_on_photo(&front, &predictor).map_err(user)?;
             let Some(found) = found else {
                 return Err(user(format!(
@@ -102,7 +119,11 @@ pub fn run(args: &PersonalizeArgs) -> anyhow::Result<()> {
                 )));
             };
             if found.faces > 1 {
-                eprintln!("warning: {}: {} faces found, using the largest", args.front.display(), found.faces);
+                eprintln!(
+                    "warning: {}: {} faces found, using the largest",
+                    args.front.display(),
+                    found.faces
+                );
             }
             found.landmarks.points
         }
@@ -115,7 +136,10 @@ pub fn run(args: &PersonalizeArgs) -> anyhow::Result<()> {
             // write what was found so the user can correct it
             let prof = personalize::side_profile(&side, side_over, opts.segment_threshold).ok();
             let pts = PointsFile {
-                front: Some(personalize::FrontPoints { image: Some(args.front.display().to_string()), ibug68: front68 }),
+                front: Some(personalize::FrontPoints {
+                    image: Some(args.front.display().to_string()),
+                    ibug68: front68,
+                }),
                 side: Some(SidePoints {
                     image: Some(args.side.display().to_string()),
                     facing: prof.as_ref().map(|p| p.facing),
@@ -188,7 +212,16 @@ fn write_obj(model: &FaceModel, path: &Path) -> anyhow::Result<()> {
         match &m.uv_triangles {
             Some(u) => {
                 let u = u[t];
-                let _ = writeln!(s, "f {}/{} {}/{} {}/{}", tri[0] + 1, u[0] + 1, tri[1] + 1, u[1] + 1, tri[2] + 1, u[2] + 1);
+                let _ = writeln!(
+                    s,
+                    "f {}/{} {}/{} {}/{}",
+                    tri[0] + 1,
+                    u[0] + 1,
+                    tri[1] + 1,
+                    u[1] + 1,
+                    tri[2] + 1,
+                    u[2] + 1
+                );
             }
             None => {
                 let _ = writeln!(s, "f {} {} {}", tri[0] + 1, tri[1] + 1, tri[2] + 1);
@@ -198,7 +231,9 @@ fn write_obj(model: &FaceModel, path: &Path) -> anyhow::Result<()> {
     let mut mtl = "newmtl skin\nKd 1 1 1\n".to_string();
     if let Some(tex) = &m.texture {
         let png = dir.join(format!("{stem}.png"));
-        animate::Frame { width: tex.width, height: tex.height, rgb: tex.rgb.clone() }.save_png(&png).map_err(user)?;
+        animate::Frame { width: tex.width, height: tex.height, rgb: tex.rgb.clone() }
+            .save_png(&png)
+            .map_err(user)?;
         let _ = writeln!(mtl, "map_Kd {stem}.png");
     }
     fba::atomic::write_atomic(&dir.join(format!("{stem}.mtl")), mtl.as_bytes()).map_err(user)?;

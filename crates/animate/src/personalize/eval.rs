@@ -3,7 +3,9 @@
 //! side — with this crate's renderer; the generic face is personalised from those two images and
 //! scored on
 //! - **3-D landmark error**: the personal model's FDPs against the same FDPs computed from the scan's
-//!   68 landmarks ([`crate::binding::ibug68_fdp_recipe`]), in mm, after a least-squares similarity
+//!   68 landmarks ([`crate::binding::ibug68_fdp_recipe`]) and snapped to the scan's surface — 47
+//!   points; the cheek points 5.1–5.4, midpoints of a mouth corner and a jaw landmark that lie inside
+//!   the head, are left out — in mm, after a least-squares similarity
 //!   alignment (Umeyama 1991) — the photos cannot give absolute size or position;
 //! - **photometric error** of re-renders from two unseen 45° views (the photographed side, and the
 //!   far side that is textured from the mirrored profile): mean absolute RGB difference (0..255) over
@@ -30,7 +32,7 @@ pub struct Scene {
     pub scan: FaceModel,
     pub front: RgbImage,
     pub side: RgbImage,
-    /// Ground-truth FDPs of the scan (scan frame, mm).
+    /// Ground-truth FDPs of the scan (scan frame, mm): the recipe points of its 68 landmarks on its surface.
     pub truth: BTreeMap<FeaturePoint, [f32; 3]>,
     /// Unseen views: (name, camera, scan render).
     pub views: Vec<(String, Camera, Frame)>,
@@ -42,7 +44,12 @@ pub struct Scene {
 /// Camera at yaw `deg` (0 = frontal, −90 = on the subject's right) around `c` at distance `d`.
 pub fn yaw_camera(c: [f32; 3], d: f32, deg: f32) -> Camera {
     let a = deg.to_radians();
-    Camera { eye: [c[0] + d * a.sin(), c[1], c[2] + d * a.cos()], target: c, up: [0.0, 1.0, 0.0], fov_y_deg: 25.0 }
+    Camera {
+        eye: [c[0] + d * a.sin(), c[1], c[2] + d * a.cos()],
+        target: c,
+        up: [0.0, 1.0, 0.0],
+        fov_y_deg: 25.0,
+    }
 }
 
 fn to_image(f: &Frame) -> RgbImage {
@@ -56,10 +63,18 @@ pub fn james_scene(data: &Path, size: u32) -> Result<Scene> {
     let raw = read_menpo_ljson68(&dir.join("james.ljson"))?;
     let t = frontalise(&raw);
     let lm: Vec<[f32; 3]> = raw.iter().map(|p| t.apply(*p)).collect();
-    let truth = recipe_points(&lm);
+    // the FDPs that the 68 landmarks define, on the scan's surface (its automatic binding snaps the
+    // recipe points), without the ill-defined cheek points 5.x
+    let recipe = recipe_points(&lm);
+    let truth = scan.points().into_iter().filter(|(f, _)| recipe.contains_key(f) && f.group != 5).collect();
     // a plain backdrop distinct from skin, hair and shirt, as the method asks of a profile photo
-    let options =
-        RenderOptions { width: size, height: size, supersample: 2, background: [120, 170, 220], ..Default::default() };
+    let options = RenderOptions {
+        width: size,
+        height: size,
+        supersample: 2,
+        background: [120, 170, 220],
+        ..Default::default()
+    };
     // frame the whole scan from every side: a cube around its bounds
     let (lo, hi) = crate::mesh::bounds(&scan.mesh.positions[..scan.skin_vertices]);
     let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
@@ -183,6 +198,12 @@ pub fn score(scene: &Scene, model: &FaceModel) -> Scored {
     let errs: Vec<[f32; 3]> = src.iter().zip(&dst).map(|(a, b)| sub(align.apply(*a), *b)).collect();
     let d: Vec<f32> = errs.iter().map(|e| crate::mesh::norm(*e)).collect();
     let n = d.len().max(1) as f32;
+    if std::env::var_os("MPEG4FACE_EVAL_DEBUG").is_some() {
+        let mut v: Vec<(f32, FeaturePoint, [f32; 3])> =
+            keys.iter().zip(&d).zip(&errs).map(|((f, x), e)| (*x, *f, *e)).collect();
+        v.sort_by(|a, b| b.0.total_cmp(&a.0));
+        eprintln!("worst: {:?}", &v[..6.min(v.len())]);
+    }
     let landmarks = LandmarkError {
         points: d.len(),
         mean_mm: d.iter().sum::<f32>() / n,
@@ -220,7 +241,12 @@ pub fn score(scene: &Scene, model: &FaceModel) -> Scored {
 }
 
 /// Personalise `generic` from the scene's photos with the given frontal landmarks, and score it.
-pub fn run(scene: &Scene, generic: &FaceModel, front68: &[[f32; 2]], opts: &Options) -> Result<(Fit, Scored)> {
+pub fn run(
+    scene: &Scene,
+    generic: &FaceModel,
+    front68: &[[f32; 2]],
+    opts: &Options,
+) -> Result<(Fit, Scored)> {
     let fit = personalize(generic, &scene.front, front68, &scene.side, None, opts)?;
     let s = score(scene, &fit.model);
     Ok((fit, s))

@@ -46,7 +46,10 @@ pub fn read_glb_model(path: &Path) -> Result<FaceModel> {
     let bytes = std::fs::read(path).map_err(|e| AnimateError::io(path, e))?;
     let bad = |m: &str| AnimateError::parse(path, 0, m.to_string());
     let u32_at = |o: usize| -> Result<u32> {
-        bytes.get(o..o + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).ok_or_else(|| bad("truncated GLB"))
+        bytes
+            .get(o..o + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .ok_or_else(|| bad("truncated GLB"))
     };
     if u32_at(0)? != 0x4654_6C67 || u32_at(4)? != 2 {
         return Err(bad("not a glTF 2.0 binary (GLB) file"));
@@ -72,8 +75,10 @@ pub fn read_glb_model(path: &Path) -> Result<FaceModel> {
     }
     let view = |acc: usize| -> Result<(&[u8], usize, &str)> {
         let a = &doc["accessors"][acc];
-        let v = &doc["bufferViews"][a["bufferView"].as_u64().ok_or_else(|| bad("accessor without bufferView"))? as usize];
-        let off = v["byteOffset"].as_u64().unwrap_or(0) as usize + a["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let v = &doc["bufferViews"]
+            [a["bufferView"].as_u64().ok_or_else(|| bad("accessor without bufferView"))? as usize];
+        let off =
+            v["byteOffset"].as_u64().unwrap_or(0) as usize + a["byteOffset"].as_u64().unwrap_or(0) as usize;
         let len = v["byteLength"].as_u64().unwrap_or(0) as usize;
         let data = bin.get(off..off + len).ok_or_else(|| bad("buffer view out of range"))?;
         Ok((data, a["count"].as_u64().unwrap_or(0) as usize, a["type"].as_str().unwrap_or("")))
@@ -92,18 +97,27 @@ pub fn read_glb_model(path: &Path) -> Result<FaceModel> {
     if idx_data.len() < icount * 4 {
         return Err(bad("index accessor shorter than its count"));
     }
-    let indices: Vec<u32> =
-        idx_data[..icount * 4].chunks_exact(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
-    let src: Vec<u32> = serde_json::from_value(x["source_vertex"].clone()).map_err(|e| bad(&format!("source_vertex: {e}")))?;
+    let indices: Vec<u32> = idx_data[..icount * 4]
+        .chunks_exact(4)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect();
+    let src: Vec<u32> = serde_json::from_value(x["source_vertex"].clone())
+        .map_err(|e| bad(&format!("source_vertex: {e}")))?;
     let nv = x["model_vertices"].as_u64().ok_or_else(|| bad("no model_vertices"))? as usize;
-    if src.len() * 3 != pos.len() || src.iter().any(|&s| s as usize >= nv) || indices.iter().any(|&i| i as usize >= src.len()) {
+    if src.len() * 3 != pos.len()
+        || src.iter().any(|&s| s as usize >= nv)
+        || indices.iter().any(|&i| i as usize >= src.len())
+    {
         return Err(bad("source_vertex does not match the mesh"));
     }
     let mut positions = vec![[0.0f32; 3]; nv];
     for (i, &s) in src.iter().enumerate() {
         positions[s as usize] = [pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]];
     }
-    let triangles: Vec<[u32; 3]> = indices.chunks_exact(3).map(|t| [src[t[0] as usize], src[t[1] as usize], src[t[2] as usize]]).collect();
+    let triangles: Vec<[u32; 3]> = indices
+        .chunks_exact(3)
+        .map(|t| [src[t[0] as usize], src[t[1] as usize], src[t[2] as usize]])
+        .collect();
     let mut mesh = FaceMesh {
         name: x["name"].as_str().unwrap_or("personal").to_string(),
         positions,
@@ -140,12 +154,15 @@ pub fn read_glb_model(path: &Path) -> Result<FaceModel> {
     let binding: FdpBinding =
         serde_json::from_value(x["binding"].clone()).map_err(|e| bad(&format!("binding: {e}")))?;
     let fapu = binding.validate(&mesh)?;
-    let eyes: Vec<Eyeball> = serde_json::from_value(x["eyes"].clone()).map_err(|e| bad(&format!("eyes: {e}")))?;
+    let eyes: Vec<Eyeball> =
+        serde_json::from_value(x["eyes"].clone()).map_err(|e| bad(&format!("eyes: {e}")))?;
     if eyes.iter().any(|e| e.vertices.iter().any(|&v| v as usize >= nv)) {
         return Err(bad("eyeball vertices out of range"));
     }
     let skin_vertices = x["skin_vertices"].as_u64().unwrap_or(nv as u64).min(nv as u64) as usize;
-    let mouth_cavity = x["mouth_cavity"].as_array().and_then(|a| Some(a.first()?.as_u64()? as u32..a.get(1)?.as_u64()? as u32));
+    let mouth_cavity = x["mouth_cavity"]
+        .as_array()
+        .and_then(|a| Some(a.first()?.as_u64()? as u32..a.get(1)?.as_u64()? as u32));
     Ok(FaceModel { mesh, binding, fapu, skin_vertices, eyes, mouth_cavity })
 }
 

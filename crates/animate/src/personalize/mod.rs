@@ -53,6 +53,19 @@ pub const SHARED_WITH_FRONT: [(ProfileFeature, usize); 5] = [
     (ProfileFeature::LowerLip, 57),
 ];
 
+/// Profile features whose depth is compared with the generic model's: the forehead point (where
+/// the tangent from the nose tip touches the forehead) depends on how much forehead a mesh or photo
+/// shows, and the stomion on whether the lips are apart, so neither is a stable correspondence.
+pub const DEPTH_FEATURES: [ProfileFeature; 7] = [
+    ProfileFeature::NoseBridge,
+    ProfileFeature::NoseTip,
+    ProfileFeature::Subnasale,
+    ProfileFeature::UpperLip,
+    ProfileFeature::LowerLip,
+    ProfileFeature::ChinSulcus,
+    ProfileFeature::Chin,
+];
+
 /// The points file of `mpeg4face personalize` (written with the detected points, read back with
 /// `--points` so a user can correct any of them): pixel coordinates, x right, y down, 0-based.
 /// ```json
@@ -93,8 +106,8 @@ pub struct SidePoints {
 impl PointsFile {
     pub fn read(path: &std::path::Path) -> Result<PointsFile> {
         let text = std::fs::read_to_string(path).map_err(|e| AnimateError::io(path, e))?;
-        let p: PointsFile = serde_json::from_str(&text)
-            .map_err(|e| AnimateError::parse(path, e.line(), e.to_string()))?;
+        let p: PointsFile =
+            serde_json::from_str(&text).map_err(|e| AnimateError::parse(path, e.line(), e.to_string()))?;
         if let Some(f) = &p.front {
             if f.ibug68.len() != 68 {
                 return Err(AnimateError::parse(
@@ -281,7 +294,8 @@ pub fn personalize(
     }
     let span = {
         let ys: Vec<f32> = pairs.iter().map(|p| p.0).collect();
-        ys.iter().copied().fold(f32::NEG_INFINITY, f32::max) - ys.iter().copied().fold(f32::INFINITY, f32::min)
+        ys.iter().copied().fold(f32::NEG_INFINITY, f32::max)
+            - ys.iter().copied().fold(f32::INFINITY, f32::min)
     };
     report.profile_tie_rms = tie_rms;
     report.profile_tie_relative = tie_rms / span.max(1e-6);
@@ -307,11 +321,8 @@ pub fn personalize(
     }
     let cs = -alpha;
     let sign = if prof.facing == Facing::Right { 1.0 } else { -1.0 };
-    let subj_profile: BTreeMap<ProfileFeature, [f32; 2]> = prof
-        .points
-        .iter()
-        .map(|(f, p)| (*f, [(p[1] - beta) / alpha, sign * p[0] / cs]))
-        .collect(); // (y, z + t)
+    let subj_profile: BTreeMap<ProfileFeature, [f32; 2]> =
+        prof.points.iter().map(|(f, p)| (*f, [(p[1] - beta) / alpha, sign * p[0] / cs])).collect(); // (y, z + t)
 
     // generic profile features
     let pixel = {
@@ -320,20 +331,26 @@ pub fn personalize(
     };
     let gen_prof = model_profile(&mesh.positions, &mesh.triangles, pixel)?;
     let mut zpairs = vec![];
-    for (f, g) in &gen_prof {
+    for (f, g) in gen_prof.iter().filter(|(f, _)| DEPTH_FEATURES.contains(f)) {
         if let Some(s) = subj_profile.get(f) {
             zpairs.push((g[1], s[1]));
         }
     }
     if zpairs.len() < 3 {
-        return Err(AnimateError::invalid("side photo", "fewer than 3 profile features match the generic model's"));
+        return Err(AnimateError::invalid(
+            "side photo",
+            "fewer than 3 profile features match the generic model's",
+        ));
     }
     // z + t = sz · Z  (fitted with offset: z' = sz Z + t)
     let (sz, t, zrms) = fit_line(&zpairs);
     if !(0.4..2.5).contains(&sz) {
         return Err(AnimateError::invalid(
             "side photo",
-            format!("the profile's depth is {sz:.2} × the generic face's: the profile points are wrong"),
+            format!(
+                "the profile's depth is {sz:.2} × the generic face's: the profile points are wrong, or \
+                 the photos show two different faces"
+            ),
         ));
     }
     if !(0.7..1.4).contains(&sz) {
@@ -354,7 +371,13 @@ pub fn personalize(
     let mut free: Vec<(FeaturePoint, [f32; 3])> = binding
         .points
         .iter()
-        .filter_map(|(f, b)| if let BoundPoint::Position { position } = b { Some((*f, scale_p(*position))) } else { None })
+        .filter_map(|(f, b)| {
+            if let BoundPoint::Position { position } = b {
+                Some((*f, scale_p(*position)))
+            } else {
+                None
+            }
+        })
         .collect();
     let scaled_fdp = binding.positions(&mesh);
     report.front_rms_global = rms(subj_xy.iter().map(|(f, q)| {
@@ -381,7 +404,10 @@ pub fn personalize(
                 return None;
             }
             let row = row as usize;
-            m.data[row * m.width..(row + 1) * m.width].iter().rposition(|&b| b).map(|x| map[0] + x as f32 * map[2])
+            m.data[row * m.width..(row + 1) * m.width]
+                .iter()
+                .rposition(|&b| b)
+                .map(|x| map[0] + x as f32 * map[2])
         };
         let fdp_now = binding.positions(&mesh);
         let mids: Vec<f32> = [fp(9, 3), fp(9, 15), fp(8, 1), fp(8, 2), fp(2, 1), fp(9, 12)]
@@ -391,7 +417,7 @@ pub fn personalize(
         let x_mid = mids.iter().sum::<f32>() / mids.len().max(1) as f32;
         let mut centres = vec![];
         let mut values = vec![];
-        for q in subj_yz.values() {
+        for (_, q) in subj_yz.iter().filter(|(f, _)| DEPTH_FEATURES.contains(f)) {
             if let Some(z) = reach(q[0]) {
                 centres.push([x_mid, q[0], z]);
                 values.push(vec![q[1] - z]);
@@ -446,7 +472,10 @@ pub fn side_profile(side: &RgbImage, side_points: Option<&SidePoints>, threshold
         Ok(p) => p,
         Err(e) => match side_points {
             // a complete manual profile needs no detection
-            Some(s) if s.facing.is_some() && ProfileFeature::REQUIRED.iter().all(|f| s.profile.contains_key(f)) => {
+            Some(s)
+                if s.facing.is_some()
+                    && ProfileFeature::REQUIRED.iter().all(|f| s.profile.contains_key(f)) =>
+            {
                 Profile { facing: s.facing.unwrap_or(Facing::Right), points: BTreeMap::new() }
             }
             _ => return Err(e),
@@ -464,7 +493,9 @@ pub fn side_profile(side: &RgbImage, side_points: Option<&SidePoints>, threshold
 /// The generic model's skin (vertices from its source file, triangles among them), its binding,
 /// whether its eyes were synthetic (then they are rebuilt on the personal face), and modelled eyes to
 /// keep (Candide-3's own eye vertices).
-fn skin_of(m: &FaceModel) -> (FaceMesh, crate::binding::FdpBinding, bool, Option<Vec<crate::models::Eyeball>>) {
+fn skin_of(
+    m: &FaceModel,
+) -> (FaceMesh, crate::binding::FdpBinding, bool, Option<Vec<crate::models::Eyeball>>) {
     let n = m.skin_vertices as u32;
     let mut mesh = m.mesh.clone();
     mesh.positions.truncate(m.skin_vertices);
@@ -493,14 +524,21 @@ fn check_front_points(img: &RgbImage, pts: &[[f32; 2]], report: &mut FitReport) 
     if let Some(i) = pts.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
         return Err(AnimateError::invalid(what, format!("landmark {i} is not finite")));
     }
-    let outside = pts.iter().filter(|p| p[0] < -0.1 * w || p[0] > 1.1 * w || p[1] < -0.1 * h || p[1] > 1.1 * h).count();
+    let outside =
+        pts.iter().filter(|p| p[0] < -0.1 * w || p[0] > 1.1 * w || p[1] < -0.1 * h || p[1] > 1.1 * h).count();
     if outside > 0 {
-        return Err(AnimateError::invalid(what, format!("{outside} landmarks lie outside the {w}×{h} image")));
+        return Err(AnimateError::invalid(
+            what,
+            format!("{outside} landmarks lie outside the {w}×{h} image"),
+        ));
     }
     let d = |a: usize, b: usize| ((pts[a][0] - pts[b][0]).powi(2) + (pts[a][1] - pts[b][1]).powi(2)).sqrt();
     let iod = d(36, 45);
     if iod < 20.0 {
-        return Err(AnimateError::invalid(what, format!("the face is too small ({iod:.0} px between the eye corners, need ≥ 20)")));
+        return Err(AnimateError::invalid(
+            what,
+            format!("the face is too small ({iod:.0} px between the eye corners, need ≥ 20)"),
+        ));
     }
     // a turned head: the nose tip sits closer to one eye
     let (l, r) = (d(30, 45), d(30, 36));
@@ -519,9 +557,15 @@ fn check_front_points(img: &RgbImage, pts: &[[f32; 2]], report: &mut FitReport) 
     Ok(())
 }
 
-fn fit_front(subj: &BTreeMap<FeaturePoint, [f32; 2]>, generic: &BTreeMap<FeaturePoint, [f32; 3]>) -> Result<FrontMap> {
+fn fit_front(
+    subj: &BTreeMap<FeaturePoint, [f32; 2]>,
+    generic: &BTreeMap<FeaturePoint, [f32; 3]>,
+) -> Result<FrontMap> {
     if subj.len() < 10 {
-        return Err(AnimateError::invalid("frontal photo", "fewer than 10 feature points match the model's binding"));
+        return Err(AnimateError::invalid(
+            "frontal photo",
+            "fewer than 10 feature points match the model's binding",
+        ));
     }
     let q: Vec<[f64; 2]> = subj.values().map(|p| [p[0] as f64, -p[1] as f64]).collect();
     let g: Vec<[f64; 2]> = subj.keys().map(|f| [generic[f][0] as f64, generic[f][1] as f64]).collect();
@@ -541,7 +585,8 @@ fn fit_front(subj: &BTreeMap<FeaturePoint, [f32; 2]>, generic: &BTreeMap<Feature
     let roll = im.atan2(re);
     let (s, c) = roll.sin_cos();
     let qr: Vec<[f64; 2]> = q.iter().map(|p| [c * p[0] + s * p[1], -s * p[0] + c * p[1]]).collect();
-    let axis = |k: usize| fit_line(&qr.iter().zip(&g).map(|(a, b)| (b[k] as f32, a[k] as f32)).collect::<Vec<_>>());
+    let axis =
+        |k: usize| fit_line(&qr.iter().zip(&g).map(|(a, b)| (b[k] as f32, a[k] as f32)).collect::<Vec<_>>());
     let (ax, bx, _) = axis(0);
     let (ay, by, _) = axis(1);
     if !(ax > 0.0 && ay > 0.0) {
@@ -555,7 +600,10 @@ fn fit_front(subj: &BTreeMap<FeaturePoint, [f32; 2]>, generic: &BTreeMap<Feature
     if !(0.6..1.6).contains(&(sx / sy)) {
         return Err(AnimateError::invalid(
             "frontal photo landmarks",
-            format!("the face is {:.2}× as wide (relative to its height) as the generic face: not a frontal face", sx / sy),
+            format!(
+                "the face is {:.2}× as wide (relative to its height) as the generic face: not a frontal face",
+                sx / sy
+            ),
         ));
     }
     Ok(FrontMap { roll: roll as f32, c: cc, sx, sy, bx, by })

@@ -72,8 +72,12 @@ impl ProfileFeature {
         ProfileFeature::Chin,
     ];
     /// The features the fit cannot do without.
-    pub const REQUIRED: [ProfileFeature; 4] =
-        [ProfileFeature::NoseBridge, ProfileFeature::NoseTip, ProfileFeature::Subnasale, ProfileFeature::UpperLip];
+    pub const REQUIRED: [ProfileFeature; 4] = [
+        ProfileFeature::NoseBridge,
+        ProfileFeature::NoseTip,
+        ProfileFeature::Subnasale,
+        ProfileFeature::UpperLip,
+    ];
 }
 
 /// Profile points found in (or given for) one side image, in pixels (x right, y down).
@@ -281,7 +285,9 @@ pub const MIN_PROFILE_BUMP: f32 = 0.012;
 
 /// Find the profile features of a silhouette. `facing` = None: decide from the silhouette.
 pub fn find_profile(mask: &Mask, facing: Option<Facing>, what: &str) -> Result<Profile> {
-    let rows: Vec<usize> = (0..mask.height).filter(|&y| mask.data[y * mask.width..(y + 1) * mask.width].iter().any(|&b| b)).collect();
+    let rows: Vec<usize> = (0..mask.height)
+        .filter(|&y| mask.data[y * mask.width..(y + 1) * mask.width].iter().any(|&b| b))
+        .collect();
     let (Some(&top), Some(&bottom)) = (rows.first(), rows.last()) else {
         return Err(AnimateError::invalid(what, "no foreground: is the background plain?"));
     };
@@ -313,7 +319,6 @@ pub fn find_profile(mask: &Mask, facing: Option<Facing>, what: &str) -> Result<P
         }
         let p = features(mask, f, &s, y, delta, height, 0.004 * height);
         let complete = p.points.len();
-        eprintln!("DBG {f:?} bump {b} {:?}", p.points);
         let better = match &best {
             None => true,
             Some((q, qb)) => {
@@ -347,7 +352,15 @@ pub fn find_profile(mask: &Mask, facing: Option<Facing>, what: &str) -> Result<P
 /// Between tip and C, the contour's offset from the chord alternates subnasale (min), upper lip (max),
 /// stomion (min), lower lip (max), mentolabial sulcus (min); between F and the tip, the deepest point
 /// is the nose bridge.
-fn features(mask: &Mask, facing: Facing, s: &[f32], bump_row: usize, delta: usize, height: f32, eps: f32) -> Profile {
+fn features(
+    mask: &Mask,
+    facing: Facing,
+    s: &[f32],
+    bump_row: usize,
+    delta: usize,
+    height: f32,
+    eps: f32,
+) -> Profile {
     let _ = delta;
     let tip = bump_row;
     let x_of = |y: usize| match facing {
@@ -363,7 +376,9 @@ fn features(mask: &Mask, facing: Facing, s: &[f32], bump_row: usize, delta: usiz
     let slope = |y: usize| (s[tip] - s[y]) / (y as f32 - tip as f32).abs();
     let chin = rows(0.2, 0.55).min_by(|&p, &q| slope(p).total_cmp(&slope(q)));
     let forehead = rows(-0.5, -0.12).min_by(|&p, &q| slope(p).total_cmp(&slope(q)));
-    let chord = |a: usize, b: usize, y: usize| s[y] - (s[a] + (s[b] - s[a]) * (y as f32 - a as f32) / (b as f32 - a as f32));
+    let chord = |a: usize, b: usize, y: usize| {
+        s[y] - (s[a] + (s[b] - s[a]) * (y as f32 - a as f32) / (b as f32 - a as f32))
+    };
     let mut pts: BTreeMap<ProfileFeature, [f32; 2]> = BTreeMap::new();
     pts.insert(ProfileFeature::NoseTip, [x_of(tip), tip as f32]);
     use ProfileFeature as F;
@@ -371,7 +386,6 @@ fn features(mask: &Mask, facing: Facing, s: &[f32], bump_row: usize, delta: usiz
         pts.insert(F::Chin, [x_of(c), c as f32]);
         let r: Vec<f32> = (tip..=c).map(|y| chord(tip, c, y)).collect();
         let ext = zigzag(&r, eps);
-        eprintln!("DBG r {:?} ext {ext:?}", r.iter().step_by(4).map(|x| *x as i32).collect::<Vec<_>>());
         let order = [F::Subnasale, F::UpperLip, F::Stomion, F::LowerLip, F::ChinSulcus];
         let mut want_max = false;
         let mut it = order.iter();
@@ -388,7 +402,10 @@ fn features(mask: &Mask, facing: Facing, s: &[f32], bump_row: usize, delta: usiz
     }
     if let Some(f) = forehead {
         pts.insert(F::Forehead, [x_of(f), f as f32]);
-        if let Some(n) = (f + 1..tip).filter(|&y| s[y].is_finite()).min_by(|&p, &q| chord(f, tip, p).total_cmp(&chord(f, tip, q))) {
+        if let Some(n) = (f + 1..tip)
+            .filter(|&y| s[y].is_finite())
+            .min_by(|&p, &q| chord(f, tip, p).total_cmp(&chord(f, tip, q)))
+        {
             if chord(f, tip, n) < -0.5 * eps {
                 pts.insert(F::NoseBridge, [x_of(n), n as f32]);
             }
@@ -418,7 +435,10 @@ pub fn check_profile(p: &Profile, what: &str) -> Result<()> {
         if w[1].1 < w[0].1 {
             return Err(AnimateError::invalid(
                 what,
-                format!("profile points out of order: {:?} (y {}) is above {:?} (y {})", w[1].0, w[1].1, w[0].0, w[0].1),
+                format!(
+                    "profile points out of order: {:?} (y {}) is above {:?} (y {})",
+                    w[1].0, w[1].1, w[0].0, w[0].1
+                ),
             ));
         }
     }
@@ -436,7 +456,10 @@ mod tests {
         for y in 40..380 {
             let t = y as f32;
             let g = |c: f32, s: f32, a: f32| a * (-((t - c) / s).powi(2)).exp();
-            let reach = 180.0 + g(120.0, 30.0, 10.0) + g(200.0, 18.0, 40.0) + g(250.0, 7.0, 10.0)
+            let reach = 180.0
+                + g(120.0, 30.0, 10.0)
+                + g(200.0, 18.0, 40.0)
+                + g(250.0, 7.0, 10.0)
                 + g(275.0, 7.0, 9.0)
                 + g(320.0, 14.0, 12.0)
                 - g(160.0, 10.0, 6.0);

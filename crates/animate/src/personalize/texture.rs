@@ -69,7 +69,14 @@ impl DepthBuffer {
 }
 
 /// Visit pixel centres inside a triangle with their barycentric coordinates.
-pub(crate) fn raster(a: [f32; 2], b: [f32; 2], c: [f32; 2], w: usize, h: usize, mut f: impl FnMut(usize, usize, [f32; 3])) {
+pub(crate) fn raster(
+    a: [f32; 2],
+    b: [f32; 2],
+    c: [f32; 2],
+    w: usize,
+    h: usize,
+    mut f: impl FnMut(usize, usize, [f32; 3]),
+) {
     let area = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
     if area.abs() < 1e-12 || !area.is_finite() {
         return;
@@ -105,7 +112,8 @@ fn sample(img: &RgbImage, u: f32, v: f32) -> Option<[f32; 3]> {
     let (x1, y1) = ((x0 + 1).min(img.width() - 1), (y0 + 1).min(img.height() - 1));
     let p = |x, y, c: usize| img.get_pixel(x, y).0[c] as f32;
     Some([0, 1, 2].map(|c| {
-        (p(x0, y0, c) * (1.0 - fx) + p(x1, y0, c) * fx) * (1.0 - fy) + (p(x0, y1, c) * (1.0 - fx) + p(x1, y1, c) * fx) * fy
+        (p(x0, y0, c) * (1.0 - fx) + p(x1, y0, c) * fx) * (1.0 - fy)
+            + (p(x0, y1, c) * (1.0 - fx) + p(x1, y1, c) * fx) * fy
     }))
 }
 
@@ -126,7 +134,14 @@ pub fn cylindrical_uvs(mesh: &mut FaceMesh) {
 }
 
 /// Build the atlas of `mesh` (the personal skin, with UVs) from the two photos and their fitted maps.
-pub fn build_atlas(mesh: &FaceMesh, front: &RgbImage, fmap: &FrontMap, side: &RgbImage, smap: &SideMap, size: u32) -> Texture {
+pub fn build_atlas(
+    mesh: &FaceMesh,
+    front: &RgbImage,
+    fmap: &FrontMap,
+    side: &RgbImage,
+    smap: &SideMap,
+    size: u32,
+) -> Texture {
     let size = size.clamp(16, 8192) as usize;
     let pos = &mesh.positions;
     let normals = mesh.vertex_normals(pos);
@@ -135,16 +150,22 @@ pub fn build_atlas(mesh: &FaceMesh, front: &RgbImage, fmap: &FrontMap, side: &Rg
     let x_mid = 0.5 * (lo[0] + hi[0]);
     let sigma = smap.visible_sign();
     let mut fbuf = DepthBuffer::new(front);
-    let fproj: Vec<[f32; 3]> = pos.iter().map(|p| {
-        let q = fmap.project(p[0], p[1]);
-        [q[0], q[1], p[2]]
-    }).collect();
+    let fproj: Vec<[f32; 3]> = pos
+        .iter()
+        .map(|p| {
+            let q = fmap.project(p[0], p[1]);
+            [q[0], q[1], p[2]]
+        })
+        .collect();
     fbuf.fill(&fproj, &mesh.triangles);
     let mut sbuf = DepthBuffer::new(side);
-    let sproj: Vec<[f32; 3]> = pos.iter().map(|p| {
-        let q = smap.project(p[1], p[2]);
-        [q[0], q[1], sigma * p[0]]
-    }).collect();
+    let sproj: Vec<[f32; 3]> = pos
+        .iter()
+        .map(|p| {
+            let q = smap.project(p[1], p[2]);
+            [q[0], q[1], sigma * p[0]]
+        })
+        .collect();
     sbuf.fill(&sproj, &mesh.triangles);
 
     let mut acc = vec![[0.0f32; 3]; size * size];
@@ -161,14 +182,17 @@ pub fn build_atlas(mesh: &FaceMesh, front: &RgbImage, fmap: &FrontMap, side: &Rg
         let [i0, i1, i2] = tri.map(|i| i as usize);
         raster(to_px(uv[0]), to_px(uv[1]), to_px(uv[2]), size, size, |x, y, l| {
             let p = [0, 1, 2].map(|k| l[0] * pos[i0][k] + l[1] * pos[i1][k] + l[2] * pos[i2][k]);
-            let n = normalize([0, 1, 2].map(|k| l[0] * normals[i0][k] + l[1] * normals[i1][k] + l[2] * normals[i2][k]));
+            let n = normalize(
+                [0, 1, 2].map(|k| l[0] * normals[i0][k] + l[1] * normals[i1][k] + l[2] * normals[i2][k]),
+            );
             let theta = n[2].clamp(-1.0, 1.0).acos().to_degrees();
             let wf = front_weight(theta);
             let fq = fmap.project(p[0], p[1]);
             let fcol = (p[2] >= fbuf.at(fq[0], fq[1]) - eps).then(|| sample(front, fq[0], fq[1])).flatten();
             let q = if sigma * (p[0] - x_mid) >= 0.0 { p } else { [2.0 * x_mid - p[0], p[1], p[2]] };
             let sq = smap.project(q[1], q[2]);
-            let scol = (sigma * q[0] >= sbuf.at(sq[0], sq[1]) - eps).then(|| sample(side, sq[0], sq[1])).flatten();
+            let scol =
+                (sigma * q[0] >= sbuf.at(sq[0], sq[1]) - eps).then(|| sample(side, sq[0], sq[1])).flatten();
             let col = match (fcol, scol) {
                 (Some(f), Some(s)) => [0, 1, 2].map(|c| wf * f[c] + (1.0 - wf) * s[c]),
                 (Some(f), None) => f,

@@ -19,7 +19,10 @@ pub struct PhotoLandmarks {
 }
 
 /// Detect the largest face of `rgb` and its 68 landmarks; `Ok(None)` if there is no face.
-pub fn landmarks_on_photo(rgb: &RgbImage, predictor: &ShapePredictor) -> Result<Option<PhotoLandmarks>, String> {
+pub fn landmarks_on_photo(
+    rgb: &RgbImage,
+    predictor: &ShapePredictor,
+) -> Result<Option<PhotoLandmarks>, String> {
     let hog = HogDetector::new().map_err(|e| e.to_string())?;
     let seeta = SeetaDetector::new().map_err(|e| e.to_string())?;
     let mut det = FallbackDetector { primary: Box::new(hog), fallback: Box::new(seeta) };
