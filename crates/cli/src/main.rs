@@ -11,6 +11,7 @@ mod cmd_fap;
 mod cmd_run;
 mod cmd_selftest;
 mod cmd_learn;
+mod cmd_personalize;
 mod cmd_track;
 mod exit;
 mod plot;
@@ -62,6 +63,8 @@ enum Command {
     Track(cmd_track::TrackArgs),
     /// Score automatic landmarks (detect + ERT) against .pts annotations: NME, failures, CED plot.
     EvalLandmarks(cmd_eval::EvalArgs),
+    /// A personal 3-D face from a frontal and a profile photo (textured GLB, animatable).
+    Personalize(cmd_personalize::PersonalizeArgs),
     /// Learn the tracker's shape PCA model from a folder of 68-point .pts annotations.
     TrainShapePca(cmd_track::TrainShapePcaArgs),
     /// Write a synthetic landmark/FAP corpus (paper §IV training data); train-mapper learns from it.
@@ -93,6 +96,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::TrainShapePca(a) => cmd_track::run_train(&a),
         Command::Synth(a) => cmd_learn::run_synth(&a),
         Command::TrainMapper(a) => cmd_learn::run_train(&a),
+        Command::Personalize(a) => cmd_personalize::run(&a),
     }
 }
 
