@@ -3,6 +3,7 @@
 pub mod detect;
 pub mod ert;
 pub mod io;
+pub mod iris;
 pub mod landmarks;
 pub mod metrics;
 pub mod shape;

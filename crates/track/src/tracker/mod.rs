@@ -31,7 +31,8 @@
 //! chosen by the sweep `cargo test -p track --release --test tracker -- --ignored sweep --nocapture`.
 //!
 //! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
-//! irises, box, confidence}]}`); `irises` stays `null` until an iris stage exists.
+//! irises, iris_radii, box, confidence}]}`); the irises are located in each frame from its output
+//! landmarks ([`crate::iris`]) and are not filtered.
 
 pub mod kalman;
 pub mod pca;
@@ -44,6 +45,7 @@ use serde::{Deserialize, Serialize};
 use crate::detect::adapter::dlib_box_from_landmarks;
 use crate::detect::{FaceDetector, FallbackDetector};
 use crate::ert::{grey_like_dlib, ShapePredictor};
+use crate::iris::{locate_irises, IrisParams};
 use crate::landmarks::{FaceBox, Point2};
 use crate::shape::Similarity2;
 use crate::video::{Frame, VideoError, VideoReader};
@@ -83,6 +85,13 @@ pub struct TrackerConfig {
     pub nis_gate: f64,
     /// Smallest face box side in pixels the track may shrink to.
     pub min_box: f32,
+    /// Locate the irises in every tracked frame.
+    #[serde(default = "yes")]
+    pub irises: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for TrackerConfig {
@@ -102,6 +111,7 @@ impl Default for TrackerConfig {
             residual_gate: 0.12,
             nis_gate: 40.0,
             min_box: 16.0,
+            irises: true,
         }
     }
 }
@@ -121,8 +131,12 @@ pub struct TrackFrame {
     pub time: f64,
     /// The 68 iBUG landmarks (0-based pixels), `null` when no face is tracked in this frame.
     pub landmarks: Option<Vec<Point2>>,
-    /// Two iris centres `[left, right]` (subject's left first); `null` until an iris stage exists.
+    /// Two iris centres `[left, right]` (subject's left first, [`crate::iris`]); `null` without a face,
+    /// or when either eye is closed or shows no iris.
     pub irises: Option<[Point2; 2]>,
+    /// The two iris radii in pixels, beside `irises`.
+    #[serde(default)]
+    pub iris_radii: Option<[f32; 2]>,
     /// The dlib-convention box the ERT ran in.
     #[serde(rename = "box")]
     pub face_box: Option<FaceBox>,
@@ -170,6 +184,10 @@ pub struct TrackerStats {
     pub losses: usize,
     /// Times a large innovation re-initialised the filter without a detection.
     pub reinits: usize,
+    /// Time spent converting frames to grey.
+    pub grey_time: Duration,
+    /// Time spent locating irises.
+    pub iris_time: Duration,
 }
 
 const POSE: usize = 4;
@@ -389,15 +407,39 @@ impl Tracker {
         }
     }
 
-    /// Tracks one frame.
+    /// Tracks one frame: the face's landmarks, then its irises ([`crate::iris`]) from them.
     pub fn process(&mut self, rgb: &RgbImage, index: usize, time: f64) -> TrackFrame {
-        self.stats.frames += 1;
-        let mut out =
-            TrackFrame { index, time, landmarks: None, irises: None, face_box: None, confidence: 0.0 };
+        let t = Instant::now();
         let grey = grey_like_dlib(rgb);
+        self.stats.grey_time += t.elapsed();
+        let mut out = self.process_shape(rgb, &grey, index, time);
+        if self.config.irises {
+            if let Some(points) = &out.landmarks {
+                let t = Instant::now();
+                if let [Some(l), Some(r)] = locate_irises(&grey, points, &IrisParams::default()) {
+                    out.irises = Some([l.centre, r.centre]);
+                    out.iris_radii = Some([l.radius, r.radius]);
+                }
+                self.stats.iris_time += t.elapsed();
+            }
+        }
+        out
+    }
+
+    fn process_shape(&mut self, rgb: &RgbImage, grey: &GrayImage, index: usize, time: f64) -> TrackFrame {
+        self.stats.frames += 1;
+        let mut out = TrackFrame {
+            index,
+            time,
+            landmarks: None,
+            irises: None,
+            iris_radii: None,
+            face_box: None,
+            confidence: 0.0,
+        };
         let (w, h) = rgb.dimensions();
         if !self.config.kalman || self.state.is_none() {
-            self.acquire(rgb, &grey, &mut out);
+            self.acquire(rgb, grey, &mut out);
             return out;
         }
         // Predict.
@@ -423,7 +465,7 @@ impl Tracker {
         let tracked = match predicted_pose.and_then(|p| self.pose_box(&p)).filter(|b| self.box_ok(b, w, h)) {
             None => None,
             Some(face) => {
-                let points = self.landmarks(&grey, &face);
+                let points = self.landmarks(grey, &face);
                 match self.pca.project(&points) {
                     None => None,
                     Some(p) => match self.update(&p, false) {
@@ -432,7 +474,7 @@ impl Tracker {
                         Err(Reject::Innovation) => {
                             // A move the prediction missed: one more pass from the measured shape's box.
                             self.pose_box(&p.pose).filter(|b| self.box_ok(b, w, h)).and_then(|face2| {
-                                let points2 = self.landmarks(&grey, &face2);
+                                let points2 = self.landmarks(grey, &face2);
                                 let p2 = self.pca.project(&points2)?;
                                 self.plausible(&p2).then(|| {
                                     self.stats.reinits += 1;
@@ -454,7 +496,7 @@ impl Tracker {
             None => {
                 self.stats.losses += 1;
                 self.state = None;
-                self.acquire(rgb, &grey, &mut out);
+                self.acquire(rgb, grey, &mut out);
             }
         }
         out
@@ -536,7 +578,8 @@ pub fn jitter(frames: &[TrackFrame]) -> Option<Jitter> {
     (n > 0).then(|| Jitter { mean_pct: sum / n as f64, triples: n })
 }
 
-/// Draws a frame's landmarks (green dots) and box (yellow) onto `image`.
+/// Draws a frame's landmarks (green dots), box (yellow) and irises (red circle and centre cross) onto
+/// `image`.
 pub fn draw_overlay(image: &mut RgbImage, frame: &TrackFrame) {
     let (w, h) = (image.width() as i64, image.height() as i64);
     let mut put = |x: i64, y: i64, c: Rgb<u8>| {
@@ -574,6 +617,27 @@ pub fn draw_overlay(image: &mut RgbImage, frame: &TrackFrame) {
             }
         }
     }
+    if let Some(irises) = &frame.irises {
+        let red = Rgb([255, 40, 40]);
+        for (k, c) in irises.iter().enumerate() {
+            if !(c[0].is_finite() && c[1].is_finite()) || c[0].abs() > 1e6 || c[1].abs() > 1e6 {
+                continue;
+            }
+            let (x, y) = (c[0].round() as i64, c[1].round() as i64);
+            for d in -2..=2 {
+                put(x + d, y, red);
+                put(x, y + d, red);
+            }
+            let r = frame.iris_radii.map_or(0.0, |r| r[k]);
+            if r.is_finite() && r > 1.0 && r < 1e4 {
+                let steps = (r * 8.0).ceil() as usize;
+                for i in 0..steps {
+                    let a = i as f32 * std::f32::consts::TAU / steps as f32;
+                    put((c[0] + r * a.cos()).round() as i64, (c[1] + r * a.sin()).round() as i64, red);
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -591,6 +655,7 @@ mod tests {
             time: index as f64,
             landmarks: Some(pts),
             irises: None,
+            iris_radii: None,
             face_box: None,
             confidence: 1.0,
         }
