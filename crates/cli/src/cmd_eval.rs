@@ -6,10 +6,12 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
+use track::asm::AsmModel;
 use track::detect::hog::HogDetector;
 use track::detect::{BoxAdapter, Detection, FaceDetector, FallbackDetector, SeetaDetector};
 use track::ert::ShapePredictor;
-use track::metrics::{evaluate_folder, BoxSource};
+use track::metrics::{evaluate_folder_with, BoxSource};
+use track::{FaceBox, Point2};
 
 use crate::exit::user;
 
@@ -17,6 +19,10 @@ use crate::exit::user;
 pub enum Method {
     /// dlib's 68-point ERT model (Kazemi & Sullivan 2014), our exact reimplementation.
     Ert,
+    /// The enhanced active shape model (paper §III-C), started from the detector box's mean shape.
+    Asm,
+    /// The paper's coarse-to-fine organ locator (irises, nose, mouth, lips; §III-A–B) refined by the ASM.
+    C2f,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -75,6 +81,12 @@ pub struct EvalArgs {
     /// Evaluate only the first N images (sorted by name).
     #[arg(long)]
     pub limit: Option<usize>,
+    /// Evaluate only every K-th image (index multiple of K): the images `train-asm --holdout K` left out.
+    #[arg(long)]
+    pub holdout: Option<usize>,
+    /// ASM model for --method asm|c2f (default: the committed LFPW model).
+    #[arg(long)]
+    pub asm_model: Option<PathBuf>,
     /// dlib's model file (Debian libdlib-data).
     #[arg(long, default_value_os_t = ShapePredictor::default_path())]
     pub model: PathBuf,
@@ -94,18 +106,43 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {eta}").expect("valid template"),
     );
     bar.set_message("detect + landmarks");
-    let n = std::fs::read_dir(&args.dir)
+    let n_all = std::fs::read_dir(&args.dir)
         .map_err(|e| user(format!("{}: {e}", args.dir.display())))?
         .filter(|e| e.as_ref().is_ok_and(|e| e.path().extension().is_some_and(|x| x == "pts")))
         .count();
+    let n = args.holdout.filter(|&k| k > 0).map_or(n_all, |k| n_all.div_ceil(k));
     bar.set_length(args.limit.map_or(n as u64, |l| l.min(n) as u64));
     let source = if args.raw_box { BoxSource::DetectorRaw } else { BoxSource::Detector };
-    let report = evaluate_folder(
+    let asm = match args.method {
+        Method::Ert => None,
+        Method::Asm | Method::C2f => Some(match &args.asm_model {
+            Some(p) => {
+                let text = std::fs::read_to_string(p).map_err(|e| user(format!("{}: {e}", p.display())))?;
+                AsmModel::from_json(&text).map_err(|e| user(format!("{}: {e}", p.display())))?
+            }
+            None => AsmModel::default_model().map_err(user)?,
+        }),
+    };
+    let fit = |rgb: &image::RgbImage, grey: &image::GrayImage, b: &FaceBox| -> Vec<Point2> {
+        match (args.method, &asm) {
+            (Method::Asm, Some(m)) => m.fit_in_box(grey, b),
+            (Method::C2f, Some(m)) => track::c2f::locate(rgb, grey, b, m).points,
+            _ => predictor.predict(grey, b).points,
+        }
+    };
+    let method = format!("{:?}", args.method).to_lowercase();
+    let holdout = args.holdout;
+    if holdout == Some(0) {
+        return Err(user("--holdout 0: expected K ≥ 1"));
+    }
+    let report = evaluate_folder_with(
         &args.dir,
-        &predictor,
+        &method,
+        &fit,
         || make(args.detector).expect("built once above"),
         source,
         args.limit,
+        |i| holdout.is_none_or(|k| i % k == 0),
         || bar.inc(1),
     )
     .map_err(user)?;

@@ -6,18 +6,49 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use clap::Args;
+use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use track::tracker::{jitter, Jitter, ShapePca, Track, Tracker, TrackerConfig, TrackerStats};
-use track::video::{VideoReader, VideoWriter};
+use track::asm::AsmModel;
+use track::tracker::{jitter, Jitter, LandmarkMethod, ShapePca, Track, Tracker, TrackerConfig, TrackerStats};
+use track::video::{OpenOptions, RawSpec, VideoReader, VideoWriter};
 
 use crate::exit::user;
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TrackMethod {
+    /// dlib's 68-point ERT (our exact reimplementation), the default.
+    Ert,
+    /// The enhanced active shape model (paper §III-C).
+    Asm,
+    /// The paper's coarse-to-fine organ locator refined by the ASM (§III-A–C).
+    C2f,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PixFmt {
+    Rgb24,
+    Gray,
+}
+
 #[derive(Args)]
 pub struct TrackArgs {
-    /// Input video (any file ffmpeg reads, .y4m, or a folder of images).
-    pub video: PathBuf,
+    /// Input video (any file ffmpeg reads, .y4m, or a folder of images); omit with --stdin.
+    #[arg(required_unless_present = "stdin")]
+    pub video: Option<PathBuf>,
+    /// Read raw frames of this size (WxH) from stdin instead of a file, for live input, e.g.
+    /// `ffmpeg -f v4l2 -i /dev/video0 -f rawvideo -pix_fmt rgb24 - | mpeg4face track --stdin 640x480 -o t.json`.
+    #[arg(long, value_name = "WxH", conflicts_with = "video")]
+    pub stdin: Option<String>,
+    /// Pixel format of the --stdin frames.
+    #[arg(long, value_enum, default_value = "rgb24", requires = "stdin")]
+    pub pix_fmt: PixFmt,
+    /// Frame rate of the --stdin frames (raw frames carry none).
+    #[arg(long, default_value_t = 25.0, requires = "stdin")]
+    pub fps: f64,
+    /// Landmark method run in each frame's box.
+    #[arg(long, value_enum, default_value = "ert")]
+    pub method: TrackMethod,
     /// Output track JSON.
     #[arg(short, long, required_unless_present = "jitter_report")]
     pub output: Option<PathBuf>,
@@ -70,9 +101,40 @@ fn open(video: &Path) -> anyhow::Result<VideoReader> {
     VideoReader::open(video).map_err(user)
 }
 
-fn new_tracker(kalman: bool, face: usize) -> anyhow::Result<Tracker> {
+/// The input: a file or folder, or raw frames on stdin.
+fn open_input(a: &TrackArgs) -> anyhow::Result<(VideoReader, String)> {
+    if let Some(size) = &a.stdin {
+        let fmt = match a.pix_fmt {
+            PixFmt::Rgb24 => "rgb24",
+            PixFmt::Gray => "gray",
+        };
+        let spec: RawSpec = format!("{size}:{fmt}").parse().map_err(|_: String| {
+            user(format!("--stdin {size:?}: expected the frame size as WxH, e.g. 640x480"))
+        })?;
+        if !(a.fps.is_finite() && a.fps > 0.0) {
+            return Err(user(format!("--fps {}: expected a positive frame rate", a.fps)));
+        }
+        let opts = OpenOptions { fps: a.fps, ..OpenOptions::default() };
+        return Ok((VideoReader::stdin(spec, &opts).map_err(user)?, "<stdin>".into()));
+    }
+    let video = a.video.as_ref().context("a video or --stdin is required")?;
+    Ok((open(video)?, video.display().to_string()))
+}
+
+pub fn new_tracker(kalman: bool, face: usize) -> anyhow::Result<Tracker> {
     let config = TrackerConfig { kalman, face, ..TrackerConfig::default() };
     Tracker::with_default_models(config).map_err(|e| user(format!("loading the tracker's models: {e}")))
+}
+
+fn new_tracker_with(kalman: bool, face: usize, method: TrackMethod) -> anyhow::Result<Tracker> {
+    let mut t = new_tracker(kalman, face)?;
+    let asm = || AsmModel::default_model().map_err(|e| user(format!("loading the ASM model: {e}")));
+    match method {
+        TrackMethod::Ert => {}
+        TrackMethod::Asm => t.set_method(LandmarkMethod::Asm(asm()?)),
+        TrackMethod::C2f => t.set_method(LandmarkMethod::C2f(asm()?)),
+    }
+    Ok(t)
 }
 
 fn progress(reader: &VideoReader, what: &str) -> ProgressBar {
@@ -99,14 +161,14 @@ pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
             return Err(user(format!("{}: folder {} does not exist", p.display(), dir.display())));
         }
     }
-    let mut reader = open(&a.video)?;
-    let mut tracker = new_tracker(!a.no_kalman, a.face)?;
+    let (mut reader, name) = open_input(a)?;
+    let mut tracker = new_tracker_with(!a.no_kalman, a.face, a.method)?;
     let info = reader.info().clone();
     let mut writer = match &a.overlay {
         Some(p) => Some(VideoWriter::create(p, info.width, info.height, info.fps).map_err(user)?),
         None => None,
     };
-    let bar = progress(&reader, &a.video.display().to_string());
+    let bar = progress(&reader, &name);
     let track = tracker
         .track_video(&mut reader, |f, t| {
             bar.inc(1);
@@ -117,10 +179,10 @@ pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
             }
             Ok(())
         })
-        .map_err(|e| user(format!("{}: {e}", a.video.display())))?;
+        .map_err(|e| user(format!("{name}: {e}")))?;
     bar.finish_and_clear();
     for w in reader.warnings() {
-        eprintln!("warning: {}: {w}", a.video.display());
+        eprintln!("warning: {name}: {w}");
     }
     let json = serde_json::to_string(&track).context("serialising the track")?;
     track::io::write_atomic(output, json.as_bytes()).map_err(user)?;
@@ -186,23 +248,24 @@ fn mode_report(track: &Track, stats: &TrackerStats, secs: f64) -> ModeReport {
 }
 
 fn report(a: &TrackArgs) -> anyhow::Result<()> {
-    let mut reader = open(&a.video)?;
+    let video = a.video.as_ref().context("--jitter-report needs a video file")?;
+    let mut reader = open(video)?;
     let info = reader.info().clone();
     let t = Instant::now();
     let mut n = 0usize;
     for f in reader.by_ref() {
-        f.map_err(|e| user(format!("{}: frame {n}: {e}", a.video.display())))?;
+        f.map_err(|e| user(format!("{}: frame {n}: {e}", video.display())))?;
         n += 1;
     }
     let decode_fps = n as f64 / t.elapsed().as_secs_f64().max(1e-9);
     let mut modes = Vec::new();
     for kalman in [true, false] {
-        let mut tracker = new_tracker(kalman, a.face)?;
-        let mut reader = open(&a.video)?;
+        let mut tracker = new_tracker_with(kalman, a.face, a.method)?;
+        let mut reader = open(video)?;
         let t = Instant::now();
         let track = tracker
             .track_video(&mut reader, |_, _| Ok(()))
-            .map_err(|e| user(format!("{}: {e}", a.video.display())))?;
+            .map_err(|e| user(format!("{}: {e}", video.display())))?;
         modes.push(mode_report(&track, &tracker.stats, t.elapsed().as_secs_f64()));
     }
     let per_frame = modes.pop().context("two modes")?;
@@ -212,7 +275,7 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         _ => None,
     };
     let r = Report {
-        video: a.video.display().to_string(),
+        video: video.display().to_string(),
         width: info.width,
         height: info.height,
         decode_fps,

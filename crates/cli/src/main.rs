@@ -4,6 +4,7 @@
 //! (the message names the input and what was wrong), 2 an internal error.
 
 mod cmd_animate;
+mod cmd_asm;
 mod cmd_eval;
 mod cmd_extract;
 mod cmd_fap;
@@ -51,6 +52,8 @@ enum Command {
     EvalLandmarks(cmd_eval::EvalArgs),
     /// Learn the tracker's shape PCA model from a folder of 68-point .pts annotations.
     TrainShapePca(cmd_track::TrainShapePcaArgs),
+    /// Learn the enhanced ASM (shape PCA + profile models) from a folder of images with .pts files.
+    TrainAsm(cmd_asm::TrainAsmArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -63,6 +66,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Track(a) => cmd_track::run(&a),
         Command::EvalLandmarks(a) => cmd_eval::run(&a),
         Command::TrainShapePca(a) => cmd_track::run_train(&a),
+        Command::TrainAsm(a) => cmd_asm::run_train(&a),
     }
 }
 

@@ -1,5 +1,7 @@
 //! Tracking (paper §III): video in, 68 iBUG landmarks and two iris centres per frame out.
 
+pub mod asm;
+pub mod c2f;
 pub mod detect;
 pub mod ert;
 pub mod io;

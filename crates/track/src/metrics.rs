@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::detect::eval::{annotated_images, Annotated, EvalError, MatchRule};
 use crate::detect::{adapter::points_bbox, FaceDetector};
 use crate::ert::{grey_like_dlib, ShapePredictor};
-use crate::landmarks::{Landmarks68, Point2};
+use crate::landmarks::Point2;
 
 fn dist(a: Point2, b: Point2) -> f64 {
     (((a[0] - b[0]) as f64).powi(2) + ((a[1] - b[1]) as f64).powi(2)).sqrt()
@@ -138,7 +138,32 @@ pub fn evaluate_folder<D: FaceDetector>(
     limit: Option<usize>,
     progress: impl Fn() + Sync + Send,
 ) -> Result<LandmarkReport, EvalError> {
-    let images: Vec<Annotated> = annotated_images(dir, limit)?;
+    let fit = |_: &image::RgbImage, grey: &image::GrayImage, b: &crate::landmarks::FaceBox| {
+        predictor.predict(grey, b).points
+    };
+    evaluate_folder_with(dir, "ert", &fit, make_detector, source, limit, |_| true, progress)
+}
+
+/// [`evaluate_folder`] for any landmark method: `fit(rgb, dlib_grey, box)` gives the 68 points;
+/// `keep(index)` selects images by their index in name order (a held-out split).
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_folder_with<D: FaceDetector>(
+    dir: &Path,
+    method: &str,
+    fit: &(dyn Fn(&image::RgbImage, &image::GrayImage, &crate::landmarks::FaceBox) -> Vec<Point2> + Sync),
+    make_detector: impl Fn() -> D + Sync + Send,
+    source: BoxSource,
+    limit: Option<usize>,
+    keep: impl Fn(usize) -> bool,
+    progress: impl Fn() + Sync + Send,
+) -> Result<LandmarkReport, EvalError> {
+    let images: Vec<Annotated> = annotated_images(dir, None)?
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| keep(*i))
+        .map(|(_, a)| a)
+        .take(limit.unwrap_or(usize::MAX))
+        .collect();
     let rule = MatchRule::default();
     let errors: Vec<(String, Option<ShapeError>, String)> = images
         .par_iter()
@@ -154,8 +179,8 @@ pub fn evaluate_folder<D: FaceDetector>(
                     BoxSource::Detector => det.dlib_adapter().apply(&face.face),
                     BoxSource::DetectorRaw => face.face,
                 };
-                let shape: Landmarks68 = predictor.predict(&grey_like_dlib(&rgb), &b);
-                shape_error(&shape.points, &a.points)
+                let shape = fit(&rgb, &grey_like_dlib(&rgb), &b);
+                shape_error(&shape, &a.points)
             })();
             progress();
             (name, out, det.name().to_string())
@@ -163,7 +188,7 @@ pub fn evaluate_folder<D: FaceDetector>(
         .collect();
     let detector_name = errors.first().map(|e| e.2.clone()).unwrap_or_default();
     let errs: Vec<(String, Option<ShapeError>)> = errors.into_iter().map(|(n, e, _)| (n, e)).collect();
-    Ok(summarise(dir, "ert", &detector_name, images.len(), &errs))
+    Ok(summarise(dir, method, &detector_name, images.len(), &errs))
 }
 
 #[cfg(test)]

@@ -213,6 +213,18 @@ pub struct Tracker {
     state: Option<State>,
     pub stats: TrackerStats,
     model_name: String,
+    method: LandmarkMethod,
+}
+
+/// Which landmark model the tracker runs in each frame's box.
+#[derive(Clone, Debug)]
+pub enum LandmarkMethod {
+    /// dlib's 68-point ERT ([`crate::ert`]).
+    Ert,
+    /// The enhanced ASM from the box's mean shape ([`crate::asm`]).
+    Asm(crate::asm::AsmModel),
+    /// The paper's coarse-to-fine locator refined by the ASM ([`crate::c2f`]).
+    C2f(crate::asm::AsmModel),
 }
 
 fn pose_coords(p: &Similarity2) -> [f64; 4] {
@@ -238,7 +250,16 @@ impl Tracker {
             pca.source,
             detector.name()
         );
-        Tracker { config, pca, ert, detector, state: None, stats: TrackerStats::default(), model_name }
+        Tracker {
+            config,
+            pca,
+            ert,
+            detector,
+            state: None,
+            stats: TrackerStats::default(),
+            model_name,
+            method: LandmarkMethod::Ert,
+        }
     }
 
     /// dlib's model from its Debian path, the committed shape PCA and the SeetaFace-then-Haar detector.
@@ -250,10 +271,13 @@ impl Tracker {
     }
 
     pub fn method(&self) -> &'static str {
-        if self.config.kalman {
-            "ert+kalman-pca"
-        } else {
-            "ert-per-frame"
+        match (&self.method, self.config.kalman) {
+            (LandmarkMethod::Ert, true) => "ert+kalman-pca",
+            (LandmarkMethod::Ert, false) => "ert-per-frame",
+            (LandmarkMethod::Asm(_), true) => "asm+kalman-pca",
+            (LandmarkMethod::Asm(_), false) => "asm-per-frame",
+            (LandmarkMethod::C2f(_), true) => "c2f+kalman-pca",
+            (LandmarkMethod::C2f(_), false) => "c2f-per-frame",
         }
     }
 
@@ -275,12 +299,21 @@ impl Tracker {
         self.state.is_some()
     }
 
-    fn landmarks(&mut self, grey: &GrayImage, face: &FaceBox) -> Vec<Point2> {
+    fn landmarks(&mut self, rgb: &RgbImage, grey: &GrayImage, face: &FaceBox) -> Vec<Point2> {
         let t = Instant::now();
-        let l = self.ert.predict(grey, face);
+        let l = match &self.method {
+            LandmarkMethod::Ert => self.ert.predict(grey, face).points,
+            LandmarkMethod::Asm(m) => m.fit_in_box(grey, face),
+            LandmarkMethod::C2f(m) => crate::c2f::locate(rgb, grey, face, m).points,
+        };
         self.stats.landmark_time += t.elapsed();
         self.stats.landmark_calls += 1;
-        l.points
+        l
+    }
+
+    /// Switches the landmark method (ERT by default).
+    pub fn set_method(&mut self, method: LandmarkMethod) {
+        self.method = method;
     }
 
     fn detect(&mut self, rgb: &RgbImage) -> Option<FaceBox> {
@@ -392,7 +425,7 @@ impl Tracker {
         let Some(face) = self.detect(rgb) else {
             return;
         };
-        let points = self.landmarks(grey, &face);
+        let points = self.landmarks(rgb, grey, &face);
         let Some(p) = self.pca.project(&points) else {
             return;
         };
@@ -465,7 +498,7 @@ impl Tracker {
         let tracked = match predicted_pose.and_then(|p| self.pose_box(&p)).filter(|b| self.box_ok(b, w, h)) {
             None => None,
             Some(face) => {
-                let points = self.landmarks(grey, &face);
+                let points = self.landmarks(rgb, grey, &face);
                 match self.pca.project(&points) {
                     None => None,
                     Some(p) => match self.update(&p, false) {
@@ -474,7 +507,7 @@ impl Tracker {
                         Err(Reject::Innovation) => {
                             // A move the prediction missed: one more pass from the measured shape's box.
                             self.pose_box(&p.pose).filter(|b| self.box_ok(b, w, h)).and_then(|face2| {
-                                let points2 = self.landmarks(grey, &face2);
+                                let points2 = self.landmarks(rgb, grey, &face2);
                                 let p2 = self.pca.project(&points2)?;
                                 self.plausible(&p2).then(|| {
                                     self.stats.reinits += 1;

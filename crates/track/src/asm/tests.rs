@@ -1,0 +1,101 @@
+use super::*;
+
+const LFPW: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/landmarks/lfpw-train");
+
+#[test]
+fn inverts_a_known_matrix() {
+    let a = vec![4.0, 1.0, 0.0, 1.0, 3.0, 1.0, 0.0, 1.0, 2.0];
+    let inv = invert(a.clone(), 3).unwrap();
+    for r in 0..3 {
+        for c in 0..3 {
+            let v: f64 = (0..3).map(|k| a[r * 3 + k] * inv[k * 3 + c]).sum();
+            assert!((v - if r == c { 1.0 } else { 0.0 }).abs() < 1e-12);
+        }
+    }
+    assert!(invert(vec![1.0, 2.0, 2.0, 4.0], 2).is_none());
+}
+
+#[test]
+fn normals_are_perpendicular_to_the_contour() {
+    let shape: Vec<Point2> = (0..68).map(|i| [i as f32, 0.0]).collect();
+    let n = normals(&shape);
+    assert!((n[5][0]).abs() < 1e-6 && (n[5][1].abs() - 1.0).abs() < 1e-6);
+}
+
+#[test]
+fn split_partitions_the_images() {
+    let held: Vec<usize> = (0..9).filter(|&i| Split::HeldOut(4).keeps(i)).collect();
+    assert_eq!(held, vec![0, 4, 8]);
+    assert!((0..9).all(|i| Split::HeldOut(4).keeps(i) != Split::Training(4).keeps(i)));
+}
+
+#[test]
+fn committed_model_loads_and_bad_models_are_refused() {
+    let m = AsmModel::default_model().expect("committed model is valid");
+    assert_eq!(m.profiles[0].len(), 68);
+    let mut bad = m.clone();
+    bad.profiles[1][3].mean.pop();
+    assert!(bad.validate().unwrap_err().to_string().contains("level 1 point 3"));
+    let mut bad = m.clone();
+    bad.box_mean[0][0] = f32::NAN;
+    assert!(bad.validate().is_err());
+    assert!(AsmModel::from_json("{\"version\": 1}").is_err());
+}
+
+/// From the mean shape in a box that is off by 8% of its size, the fit on held-out LFPW images must
+/// come closer to the annotation than the start does.
+#[test]
+fn fitting_improves_on_the_initial_shape_on_held_out_faces() {
+    let m = AsmModel::default_model().unwrap();
+    let faces = annotated_images(Path::new(LFPW), Some(40)).unwrap();
+    let (mut before, mut after, mut n) = (0.0, 0.0, 0);
+    for (i, a) in faces.iter().enumerate() {
+        if !Split::HeldOut(4).keeps(i) {
+            continue;
+        }
+        let grey = crate::ert::grey_like_dlib(&image::open(&a.image).unwrap().to_rgb8());
+        let mut b = dlib_box_from_landmarks(&a.points).unwrap();
+        b.left += 0.08 * b.width;
+        b.top -= 0.05 * b.height;
+        let init = m.initial_shape(&b);
+        let fit = m.fit_in_box(&grey, &b);
+        before += crate::metrics::shape_error(&init, &a.points).unwrap().nme68;
+        after += crate::metrics::shape_error(&fit, &a.points).unwrap().nme68;
+        n += 1;
+    }
+    let (before, after) = (100.0 * before / n as f64, 100.0 * after / n as f64);
+    println!("ASM on {n} held-out LFPW faces: NME68 {before:.2}% at the start, {after:.2}% fitted");
+    assert!(after < 0.95 * before, "{before} -> {after}");
+}
+
+#[test]
+#[ignore = "search-setting sweep on 50 held-out LFPW faces (box from the annotation)"]
+fn sweep_search() {
+    let base = AsmModel::default_model().unwrap();
+    let faces = annotated_images(Path::new(LFPW), Some(200)).unwrap();
+    let data: Vec<_> = faces
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| i % 4 == 0)
+        .map(|(_, a)| {
+            (crate::ert::grey_like_dlib(&image::open(&a.image).unwrap().to_rgb8()), a.points.clone())
+        })
+        .collect();
+    for (range, iterations) in [(3, 6), (4, 10), (2, 10), (5, 10)] {
+        let mut m = base.clone();
+        m.search.range = range;
+        m.search.iterations = iterations;
+        let (mut e0, mut e1) = (0.0, 0.0);
+        for (grey, pts) in &data {
+            let b = dlib_box_from_landmarks(pts).unwrap();
+            e0 += crate::metrics::shape_error(&m.initial_shape(&b), pts).unwrap().nme68;
+            e1 += crate::metrics::shape_error(&m.fit_in_box(grey, &b), pts).unwrap().nme68;
+        }
+        let n = data.len() as f64;
+        println!(
+            "range {range} iterations {iterations}: init {:.2}% fit {:.2}%",
+            100.0 * e0 / n,
+            100.0 * e1 / n
+        );
+    }
+}
