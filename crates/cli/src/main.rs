@@ -5,6 +5,7 @@
 
 mod cmd_animate;
 mod cmd_asm;
+mod cmd_bench_track;
 mod cmd_eval;
 mod cmd_extract;
 mod cmd_fap;
@@ -54,6 +55,9 @@ enum Command {
     TrainShapePca(cmd_track::TrainShapePcaArgs),
     /// Learn the enhanced ASM (shape PCA + profile models) from a folder of images with .pts files.
     TrainAsm(cmd_asm::TrainAsmArgs),
+    /// Speed measurements against peers in the same run.
+    #[command(subcommand)]
+    Bench(cmd_bench_track::BenchCommand),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -67,6 +71,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::EvalLandmarks(a) => cmd_eval::run(&a),
         Command::TrainShapePca(a) => cmd_track::run_train(&a),
         Command::TrainAsm(a) => cmd_asm::run_train(&a),
+        Command::Bench(c) => cmd_bench_track::run(&c),
     }
 }
 

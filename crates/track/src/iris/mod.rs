@@ -348,9 +348,9 @@ pub fn locate_iris(grey: &GrayImage, eye: &[Point2; 6], params: &IrisParams) -> 
     if contrast_scale < params.min_contrast {
         return None;
     }
-    let angles: Vec<(f32, f32)> = (0..32)
+    let angles: Vec<(f32, f32)> = (0..24)
         .map(|i| {
-            let a = i as f32 * std::f32::consts::TAU / 32.0;
+            let a = i as f32 * std::f32::consts::TAU / 24.0;
             (a.cos(), a.sin())
         })
         .collect();
@@ -382,44 +382,46 @@ pub fn locate_iris(grey: &GrayImage, eye: &[Point2; 6], params: &IrisParams) -> 
         let dark = dark / nd as f32;
         Some(step / ns as f32 / contrast_scale + 0.5 * (thr - dark) / contrast_scale)
     };
-    let mut best: Option<(f32, f32, f32, f32)> = None;
+    // Coarse grid (2 px, every radius), then 1 px and ±1 radius round the best, then half pixels.
     let search = 0.15 * PATCH_EYE_WIDTH;
     let (r_min, r_max) = (0.14 * PATCH_EYE_WIDTH, 0.30 * PATCH_EYE_WIDTH);
+    let mut best: Option<(f32, f32, f32, f32)> = None;
+    let consider = |cu: f32, cv: f32, r: f32, best: &mut Option<(f32, f32, f32, f32)>| {
+        if r < r_min || r > r_max {
+            return;
+        }
+        if let Some(s) = score(cu, cv, r) {
+            if best.is_none_or(|b| s > b.0) {
+                *best = Some((s, cu, cv, r));
+            }
+        }
+    };
     let mut r = r_min;
     while r <= r_max {
         let mut dv = -search;
         while dv <= search {
             let mut du = -search;
             while du <= search {
-                let (cu, cv) = (gu + du, gv + dv);
-                if let Some(s) = score(cu, cv, r) {
-                    if best.is_none_or(|b| s > b.0) {
-                        best = Some((s, cu, cv, r));
-                    }
-                }
-                du += 1.0;
+                consider(gu + du, gv + dv, r, &mut best);
+                du += 2.0;
             }
-            dv += 1.0;
+            dv += 2.0;
         }
         r += 1.0;
     }
-    let (s, mut cu, mut cv, r) = best?;
-    if s <= 0.0 {
-        return None;
-    }
-    // Sub-pixel: refine the centre on a half-pixel grid.
-    let (bu, bv) = (cu, cv);
-    let mut bs = s;
-    for dv in [-0.5f32, 0.0, 0.5] {
-        for du in [-0.5f32, 0.0, 0.5] {
-            if let Some(s2) = score(bu + du, bv + dv, r) {
-                if s2 > bs {
-                    bs = s2;
-                    cu = bu + du;
-                    cv = bv + dv;
+    for step in [1.0f32, 0.5] {
+        let (_, bu, bv, br) = best?;
+        for dr in [-step, 0.0, step] {
+            for dv in [-step, 0.0, step] {
+                for du in [-step, 0.0, step] {
+                    consider(bu + du, bv + dv, br + dr, &mut best);
                 }
             }
         }
+    }
+    let (s, cu, cv, r) = best?;
+    if s <= 0.0 {
+        return None;
     }
     Some(Iris { centre: frame.to_image(cu, cv), radius: r * scale })
 }
