@@ -5,6 +5,8 @@
 
 mod cmd_animate;
 mod cmd_bench_run;
+mod cmd_asm;
+mod cmd_bench_track;
 mod cmd_eval;
 mod cmd_extract;
 mod cmd_fap;
@@ -45,9 +47,6 @@ enum Command {
     Demo(cmd_run::DemoArgs),
     /// Closed-loop accuracy: render a known performance, run the system on it, compare the FAPs.
     Selftest(cmd_selftest::SelftestArgs),
-    /// Speed of every stage and of the whole chain, beside a peer pipeline measured in the same run.
-    #[command(subcommand)]
-    Bench(BenchCommand),
     /// Inspect, convert and plot MPEG-4 FAP streams (.fap, .json, .csv).
     #[command(subcommand)]
     Fap(cmd_fap::FapCommand),
@@ -71,13 +70,11 @@ enum Command {
     Synth(cmd_learn::SynthArgs),
     /// Train the camera-free landmark → FAP mapper (ISODATA, HMM, per-state MLP) with a report.
     TrainMapper(cmd_learn::TrainMapperArgs),
-}
-
-#[derive(Subcommand)]
-enum BenchCommand {
-    /// Every stage of `run` (decode, track, FAPs, deform, render) on one core and all cores, and the
-    /// dlib peer (Python) on the same frames.
-    Run(cmd_bench_run::BenchRunArgs),
+    /// Learn the enhanced ASM (shape PCA + profile models) from a folder of images with .pts files.
+    TrainAsm(cmd_asm::TrainAsmArgs),
+    /// Speed measurements against peers in the same run.
+    #[command(subcommand)]
+    Bench(cmd_bench_track::BenchCommand),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -85,7 +82,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(a) => cmd_run::run(&a),
         Command::Demo(a) => cmd_run::run_demo(&a),
         Command::Selftest(a) => cmd_selftest::run_selftest(&a),
-        Command::Bench(BenchCommand::Run(a)) => cmd_bench_run::run(&a),
         Command::Fap(c) => cmd_fap::run(c),
         Command::Animate(a) => cmd_animate::run(&a),
         Command::Pose(a) => cmd_animate::run_pose(&a),
@@ -97,6 +93,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Synth(a) => cmd_learn::run_synth(&a),
         Command::TrainMapper(a) => cmd_learn::run_train(&a),
         Command::Personalize(a) => cmd_personalize::run(&a),
+        Command::TrainAsm(a) => cmd_asm::run_train(&a),
+        Command::Bench(c) => cmd_bench_track::run(&c),
     }
 }
 
