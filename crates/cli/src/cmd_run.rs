@@ -647,6 +647,7 @@ mod tests {
             time: i as f64 / 25.0,
             landmarks: face.then(|| vec![[0.0, 0.0]; 68]),
             irises: None,
+            iris_radii: None,
             face_box: None,
             confidence: 0.0,
         }

@@ -144,6 +144,7 @@ impl Recording {
                     time: i as f64 / self.faps.fps as f64,
                     landmarks: Some(l.clone()),
                     irises: None,
+                    iris_radii: None,
                     face_box: None,
                     confidence: 1.0,
                 })
