@@ -127,7 +127,13 @@ impl FapPath {
     pub fn faps(&self, track: &Track, neutral: Option<usize>) -> anyhow::Result<(FapSequence, usize, String)> {
         match self {
             FapPath::Camera { camera, .. } => {
-                let t2 = recon::pipeline::Track2d::from_track(track);
+                let mut t2 = recon::pipeline::Track2d::from_track(track);
+                // The iris centres stay in track.json but do not drive the eyeballs (FAPs 23-26) yet:
+                // on the closed-loop render (`selftest`) they put the right eyeball past 51° of yaw in
+                // 189 of 210 frames while the true gaze stays within 10.4°. Eyeball FAPs are left unset instead.
+                for f in t2.frames.iter_mut().flatten() {
+                    f.irises = None;
+                }
                 let model = recon::model::FaceModel3d::default_face();
                 let ex = recon::pipeline::extract_single_view(camera, &t2, neutral, &model).map_err(user)?;
                 for (i, why) in ex.skipped.iter().take(5) {

@@ -221,8 +221,8 @@ fn selftest_end_to_end_accuracy_does_not_regress() {
     assert!(learned["overall_relative"].as_f64().unwrap() < SELFTEST_LEARNED_REL, "{learned}");
 }
 
-// Measured 2026-12-15 with these settings (90 frames, 400 px, seed 7): camera path mean err/true 1.33
-// (head 0.23), learned path 0.64. See the README's closed-loop table for the per-group figures.
+// Measured 2026-12-15 with these settings (90 frames, 400 px, seed 7): camera path mean err/true 1.39
+// (head 0.17), learned path 0.63. See the README's closed-loop table for the per-group figures.
 const SELFTEST_CAMERA_HEAD_REL: f64 = 0.4;
 const SELFTEST_CAMERA_REL: f64 = 1.7;
 const SELFTEST_LEARNED_REL: f64 = 0.85;
