@@ -496,6 +496,35 @@ mod tests {
     }
 
     #[test]
+    fn multisampling_changes_only_edge_pixels() {
+        // A quad spanning several tiles: away from its outline every pixel is shaded at its centre
+        // with and without multisampling, so the two images agree there exactly.
+        let m = quad();
+        let cam = Camera::frontal([-1.3, -1.3, 0.0], [1.3, 1.3, 0.0], 1.0);
+        let size = 150;
+        let render = |s| {
+            Renderer::new(RenderOptions { width: size, height: size, supersample: s, ..Default::default() })
+                .render(&m, &m.positions, &cam)
+        };
+        let (one, four) = (render(1), render(2));
+        let size = size as usize;
+        let inside = |x: usize, y: usize| one.rgb[(y * size + x) * 3] != 40;
+        let mut edge_pixels = 0;
+        for y in 1..size - 1 {
+            for x in 1..size - 1 {
+                let k = (y * size + x) * 3;
+                let near_edge = (0..9).any(|d| inside(x + d % 3 - 1, y + d / 3 - 1) != inside(x, y));
+                if near_edge {
+                    edge_pixels += (one.rgb[k..k + 3] != four.rgb[k..k + 3]) as usize;
+                } else {
+                    assert_eq!(one.rgb[k..k + 3], four.rgb[k..k + 3], "pixel ({x}, {y})");
+                }
+            }
+        }
+        assert!(edge_pixels > 100, "{edge_pixels} edge pixels anti-aliased");
+    }
+
+    #[test]
     fn antialiasing_produces_intermediate_edge_values() {
         let m = quad();
         let cam = Camera::frontal([-1.3, -1.3, 0.0], [1.3, 1.3, 0.0], 1.0);

@@ -49,6 +49,23 @@
 //! magnitude of about 115–135 FAPU, so the depth FAPs from one view are pure guesswork.)
 //!
 //! The tests `*_stay_within_measured_bounds` fail if these grow beyond about twice the figures.
+//!
+//! ## Speed per frame (68 landmarks)
+//! `cargo bench -p recon --bench per_frame`: each path next to the code as it was before the speed
+//! work (`benches/per_frame/baseline.rs`) in the same run, after checking that both give the same
+//! answer. Thread CPU time (`cpu_*` rows; the shared 2-core machine had a load average of ≈ 9):
+//!
+//! | path | now | before | target |
+//! |---|---|---|---|
+//! | PnP head pose (DLT + LM) | 12 µs | 33 µs | ≤ 50 µs |
+//! | stereo triangulation + FAP extraction | 8.4 µs | 34 µs | ≤ 20 µs |
+//!
+//! Wall time under that load: PnP 29 µs (75 before), triangulation 17 µs (56), FAP extraction
+//! 5.0 µs (13.4), the two together 16.5 µs (67). Where it came from: triangulation corrects each
+//! pair onto its optimal epipolar match (Lindstrom's niter2) so eq. 5 is already the
+//! reprojection optimum and Gauss–Newton is only a fallback; PnP's DLT is a 4 × 4 Schur
+//! complement instead of a 12 × 12 eigenproblem and its LM evaluates cost and normal equations in
+//! one pass and stops on the step size; FAP extraction works on arrays instead of ordered maps.
 
 pub mod camera;
 mod default_face;

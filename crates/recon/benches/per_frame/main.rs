@@ -110,6 +110,38 @@ fn bench(c: &mut Criterion) {
     });
     g.finish();
 
+    // Thread CPU time: the figure that does not depend on the load of the shared machine.
+    let mut g = c.benchmark_group("cpu_pnp_68_landmarks");
+    g.bench_function("current", |b| {
+        b.iter_custom(|n| {
+            cpu(n, || solve_pnp(&left, black_box(&model), black_box(&px), &PnpOptions::default()).unwrap())
+        })
+    });
+    g.bench_function("baseline", |b| {
+        b.iter_custom(|n| cpu(n, || baseline::solve_pnp(&left, black_box(&model), black_box(&px), None)))
+    });
+    g.finish();
+    let mut g = c.benchmark_group("cpu_triangulate_68_and_extract_faps");
+    g.bench_function("current", |b| {
+        b.iter_custom(|n| {
+            cpu(n, || {
+                let pts = triangulate_pixels(&left, &right, black_box(&pl), black_box(&pr), 3).unwrap();
+                let lm: Vec<Vector3<f64>> = pts.into_iter().map(|p| p.unwrap()).collect();
+                extract_faps_from_landmarks(&neutral, &lm, eye_centres(&lm)).unwrap()
+            })
+        })
+    });
+    g.bench_function("baseline", |b| {
+        b.iter_custom(|n| {
+            cpu(n, || {
+                let pts = baseline::triangulate_pixels(&left, &right, black_box(&pl), black_box(&pr), 3);
+                let lm: Vec<Vector3<f64>> = pts.into_iter().map(|p| p.unwrap()).collect();
+                baseline::extract_faps_from_landmarks(&neutral, &lm, eye_centres(&lm))
+            })
+        })
+    });
+    g.finish();
+
     let scene = synthetic::head_motion_pair(&mut rng, &left, &model, 0.25, 0.4);
     let cam2 = left.clone().with_pose(scene.motion.rotation, scene.motion.translation);
     let a = synthetic::observe(&left, &scene.points, 0.5, &mut rng).unwrap();
@@ -119,6 +151,21 @@ fn bench(c: &mut Criterion) {
     c.bench_function("two_view_reconstruct_68", |b| {
         b.iter(|| reconstruct(&left, black_box(&a), black_box(&b2), &opts).unwrap())
     });
+}
+
+/// Thread CPU time of `n` calls of `f`.
+fn cpu<T>(n: u64, mut f: impl FnMut() -> T) -> std::time::Duration {
+    let now = || {
+        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: clock_gettime writes one timespec through a valid pointer.
+        unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        std::time::Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+    };
+    let t = now();
+    for _ in 0..n {
+        black_box(f());
+    }
+    now() - t
 }
 
 criterion_group! {
