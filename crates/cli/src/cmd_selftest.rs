@@ -69,6 +69,10 @@ pub struct GroupError {
 #[derive(Serialize, Debug)]
 pub struct PathReport {
     pub path: String,
+    /// "tracked": the pipeline's own landmarks from the video (the end-to-end figure); "exact": the
+    /// true projections of the scan's 68 landmark points, which isolates the FAP recovery from the
+    /// tracker.
+    pub landmarks: &'static str,
     pub frames: usize,
     pub tracked_frames: usize,
     pub groups: Vec<GroupError>,
@@ -247,7 +251,28 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
     let camera = calibrated(&cam, a.size);
     camera.save(&dir.join("camera.json")).map_err(user)?;
     let video = dir.join("selftest.mp4");
-    render_video(&model, &engine, &truth, &cam, a.size, &video)?;
+    let bound = scan_landmarks(&data, &model)?;
+    let exact = render_video(&model, &engine, &truth, &cam, &camera, &bound, a.size, &video)?;
+    let exact_track = track::tracker::Track {
+        fps: 25.0,
+        width: a.size,
+        height: a.size,
+        method: "exact projections".into(),
+        model: "menpo3d-james landmarks".into(),
+        frames: exact
+            .into_iter()
+            .enumerate()
+            .map(|(i, p)| track::tracker::TrackFrame {
+                index: i,
+                time: i as f64 / 25.0,
+                landmarks: Some(p),
+                irises: None,
+                iris_radii: None,
+                face_box: None,
+                confidence: 1.0,
+            })
+            .collect(),
+    };
 
     let mut paths = Vec::new();
     let mut failed = Vec::new();
@@ -282,8 +307,23 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
         let (groups, rel, corr) = compare(&truth, &pred);
         paths.push(PathReport {
             path: summary["fap_path"].as_str().unwrap_or(label).to_string(),
+            landmarks: "tracked",
             frames: truth.frames.len(),
             tracked_frames: summary["tracked_frames"].as_u64().unwrap_or(0) as usize,
+            groups,
+            overall_relative: rel,
+            overall_correlation: corr,
+        });
+    }
+    for (label, cam_file) in [("camera", Some(dir.join("camera.json"))), ("learned", None)] {
+        let path = crate::cmd_run::FapPath::from_args(cam_file.as_deref(), None)?;
+        let (pred, _, _) = path.faps(&exact_track, Some(0)).with_context(|| format!("{label}, exact landmarks"))?;
+        let (groups, rel, corr) = compare(&truth, &pred);
+        paths.push(PathReport {
+            path: path.describe(),
+            landmarks: "exact",
+            frames: truth.frames.len(),
+            tracked_frames: truth.frames.len(),
             groups,
             overall_relative: rel,
             overall_correlation: corr,
@@ -314,22 +354,36 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Render `seq` to `out`; returns, per frame, the true image positions of the scan's 68 landmarks.
+#[allow(clippy::too_many_arguments)]
 fn render_video(
     model: &animate::FaceModel,
     engine: &animate::FapEngine,
     seq: &FapSequence,
     cam: &animate::render::Camera,
+    camera: &recon::camera::Camera,
+    landmarks: &[animate::BoundPoint],
     size: u32,
     out: &Path,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Vec<Vec<[f32; 2]>>> {
     let opts = animate::RenderOptions { width: size, height: size, ..Default::default() };
     let mut renderer = animate::Renderer::new(opts);
     let mut writer = track::video::VideoWriter::create(out, size, size, seq.fps as f64).map_err(user)?;
     let pb = indicatif::ProgressBar::new(seq.frames.len() as u64);
     pb.set_prefix("render truth");
     let mut pos = Vec::new();
+    let mut exact = Vec::with_capacity(seq.frames.len());
     for f in &seq.frames {
         engine.deform(f, &mut pos);
+        let pts: Option<Vec<[f32; 2]>> = landmarks
+            .iter()
+            .map(|b| {
+                let p = b.position(&model.mesh, &pos);
+                let q = camera.project(&nalgebra::Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64))?;
+                Some([q.x as f32, q.y as f32])
+            })
+            .collect();
+        exact.push(pts.context("a landmark is behind the camera")?);
         let fr = renderer.render(&model.mesh, &pos, cam);
         let img = image::RgbImage::from_raw(fr.width, fr.height, fr.rgb).context("rendered frame size")?;
         writer.write(&img).map_err(user)?;
@@ -337,7 +391,14 @@ fn render_video(
     }
     pb.finish_and_clear();
     writer.finish().map_err(user)?;
-    Ok(())
+    Ok(exact)
+}
+
+/// The scan's own 68 landmarks, on its surface, in the model frame the renderer uses.
+fn scan_landmarks(data: &Path, model: &animate::FaceModel) -> anyhow::Result<Vec<animate::BoundPoint>> {
+    let lms = animate::models::read_menpo_ljson68(&data.join("models3d/menpo3d-james/james.ljson"))?;
+    let t = animate::models::frontalise(&lms);
+    Ok(lms.iter().map(|p| animate::binding::snap(&model.mesh, t.apply(*p))).collect())
 }
 
 fn print_report(r: &SelftestReport) {
@@ -346,7 +407,7 @@ fn print_report(r: &SelftestReport) {
         r.frames, r.model, r.size, r.size, r.head_degrees, r.seed
     );
     for p in &r.paths {
-        println!("\n{}: {}/{} frames tracked", p.path, p.tracked_frames, p.frames);
+        println!("\n{} — {} landmarks: {}/{} frames with a face", p.path, p.landmarks, p.tracked_frames, p.frames);
         println!("  {:24} {:>6} {:>10} {:>10} {:>9} {:>6}", "group", "FAPs", "RMS err", "RMS true", "err/true", "corr");
         for g in &p.groups {
             println!(
