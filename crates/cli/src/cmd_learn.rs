@@ -126,7 +126,7 @@ pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
         .map_err(|e| user(format!("data folder {}: {e}", data.display())))?;
     pb.finish_and_clear();
     let faps: Vec<String> = corpus::paper_fap_numbers().iter().map(|n| format!("fap{n}")).collect();
-    let phi_head: Vec<String> = (0..learn::features::PHI_LEN).map(|i| format!("phi{i}")).collect();
+    let phi_head: Vec<String> = (0..learn::features::TRACK_PHI_LEN).map(|i| format!("phi{i}")).collect();
     let mut entries = Vec::new();
     for r in &recs {
         let base = |ext: &str| format!("{}.{ext}", r.name);
@@ -252,14 +252,15 @@ const GROUPS: [(u8, &str); 6] = [
     (7, "head"),
 ];
 
-fn print_scores(scores: &[HeldoutScore]) {
+fn print_scores(scores: &[HeldoutScore], zero: Option<&HeldoutScore>) {
     print!("{:<14}{:>7}{:>12}", "decoder", "nMAE", "transl MAE");
     for (_, g) in GROUPS {
         print!("{:>21}", g);
     }
     println!();
-    for s in scores {
-        print!("{:<14}{:>7.3}{:>12.1}", s.decoder.name(), s.nmae, s.mae_translation);
+    let rows = scores.iter().map(|s| (s.decoder.name(), s)).chain(zero.map(|z| ("all-zero", z)));
+    for (name, s) in rows {
+        print!("{:<14}{:>7.3}{:>12.1}", name, s.nmae, s.mae_translation);
         for (g, _) in GROUPS {
             let v = s.mae_by_group.iter().find(|x| x.0 == g).map_or(f64::NAN, |x| x.1);
             if g == 7 {
@@ -332,11 +333,18 @@ pub fn run_train(a: &TrainMapperArgs) -> anyhow::Result<()> {
          FAP units = FAPU/1024, and in % of the FAPU distance; head: MAE in degrees; eyeball rotations \
          23–26 are not output):"
     );
-    print_scores(&rep.summary.heldout);
+    print_scores(&rep.summary.heldout, rep.summary.heldout_all_zero.as_ref());
     println!(
-        "\nchosen: {} (smoothing σ = {} frames, neutral anchoring {})",
-        tm.decoder, rep.post.smooth_sigma_frames, rep.post.anchor_neutral
+        "\nchosen: {} (smoothing σ = {} frames, neutral anchoring {}, ridge λ per FAP, mean {:.0}); with per-FAP gains \
+         (chosen on the same held-out recordings, {} of {} FAPs shrunk to 0):",
+        tm.decoder,
+        rep.post.smooth_sigma_frames,
+        rep.post.anchor_neutral,
+        tm.config.ridge_lambda,
+        rep.post.gains.iter().filter(|g| **g == 0.0).count(),
+        rep.post.gains.len()
     );
+    print_scores(std::slice::from_ref(&rep.chosen), None);
     if a.final_all {
         let all: Vec<Recording> = train.iter().chain(&held).cloned().collect();
         let tr: Vec<_> = all.iter().map(|r| r.training_sequence()).collect::<Result<_, _>>()?;

@@ -19,13 +19,13 @@ use serde::{Deserialize, Serialize};
 use track::Point2;
 
 use crate::error::LearnError;
-use crate::features::{track_phi, PHI_LEN};
+use crate::features::{track_phi, TRACK_PHI_LEN};
 use crate::mapper::{Decoder, Mapper, MapperConfig};
 
 /// The `format` field of a track-mapper file.
 pub const FORMAT: &str = "mpeg4face-track-mapper";
 /// Bumped whenever Φ, Ψ or the serialised mapper change meaning.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Eyeball rotations: not observable without irises.
 pub const UNOBSERVABLE: [u8; 4] = [23, 24, 25, 26];
@@ -61,21 +61,29 @@ pub struct TrainingSummary {
     pub perplexity_heldout: f64,
     /// Every decoder on the held-out sequences (other subjects' shapes, cameras and performances).
     pub heldout: Vec<HeldoutScore>,
+    /// The same scores for predicting all-zero FAPs (the neutral face throughout): the floor a
+    /// decoder must beat (its `decoder` field is meaningless).
+    #[serde(default)]
+    pub heldout_all_zero: Option<HeldoutScore>,
 }
 
 /// Output smoothing and neutral anchoring, chosen on held-out data at training time.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PostProcess {
     /// Gaussian smoothing over time, σ in frames (0 = none).
     pub smooth_sigma_frames: f64,
     /// Subtract the decoder's output for Φ = 0 (the neutral frame's own Φ) so the neutral frame
     /// maps to exactly zero.
     pub anchor_neutral: bool,
+    /// Per-output-FAP gain in [0, 1] applied last, chosen per FAP on held-out data: FAPs the decoder
+    /// predicts worse than "stay neutral" are shrunk toward 0 (empty = all 1).
+    #[serde(default)]
+    pub gains: Vec<f64>,
 }
 
 impl Default for PostProcess {
     fn default() -> Self {
-        PostProcess { smooth_sigma_frames: 0.0, anchor_neutral: false }
+        PostProcess { smooth_sigma_frames: 0.0, anchor_neutral: false, gains: vec![] }
     }
 }
 
@@ -192,8 +200,11 @@ impl TrackMapper {
         let s = m.hmm.means.len();
         let k = m.phi_pca.nrows();
         let checks = [
-            (m.phi_mean.len() == PHI_LEN, format!("Φ has {} values, expected {PHI_LEN}", m.phi_mean.len())),
-            (m.phi_pca.ncols() == PHI_LEN, "PCA basis does not match Φ".into()),
+            (
+                m.phi_mean.len() == TRACK_PHI_LEN,
+                format!("Φ has {} values, expected {TRACK_PHI_LEN}", m.phi_mean.len()),
+            ),
+            (m.phi_pca.ncols() == TRACK_PHI_LEN, "PCA basis does not match Φ".into()),
             (m.psi_mean.len() == f && m.psi_std.len() == f, format!("Ψ statistics do not have {f} FAPs")),
             (s > 0, "no states".into()),
             (
@@ -282,7 +293,7 @@ impl TrackMapper {
             }
         };
         let phi = track_phi(frames, neutral_frame).map_err(LearnError::Track)?;
-        let d = PHI_LEN;
+        let d = TRACK_PHI_LEN;
         let anchor: Option<Vec<f64>> = self.post.anchor_neutral.then(|| {
             let (z, _) = self.mapper.run(self.decoder, &DMatrix::zeros(1, d));
             z.row(0).iter().copied().collect()
@@ -309,7 +320,10 @@ impl TrackMapper {
                     }
                 }
             }
-            let z = gaussian_smooth(&z, self.post.smooth_sigma_frames);
+            let mut z = gaussian_smooth(&z, self.post.smooth_sigma_frames);
+            for (c, g) in self.post.gains.iter().enumerate().take(z.ncols()) {
+                z.column_mut(c).scale_mut(*g);
+            }
             for r in 0..z.nrows() {
                 let frame = &mut faps.frames[start + r];
                 for (c, &n) in self.faps.iter().enumerate() {
@@ -393,14 +407,18 @@ mod tests {
         assert!(s.mae_translation < GATE_TRANSLATION, "{s:?}");
         assert!(s.head_degrees < GATE_HEAD_DEGREES, "{s:?}");
         assert!(s.head_degrees < 0.5 * zero.head_degrees);
+        assert!(s.mae_translation < zero.mae_translation, "worse than staying neutral: {s:?}");
+        assert!(s.nmae < GATE_NMAE && s.nmae < zero.nmae, "{s:?} vs all-zero {zero:?}");
         assert!(neutral_max < GATE_NEUTRAL, "the neutral frame maps near zero: {neutral_max}");
         assert!(m.faps.frames[10].get(23).is_none(), "eyeball rotations are not output");
     }
 
-    // Gates: the built-in model's measured errors on this recording, with margin (see the report).
-    const GATE_TRANSLATION: f64 = 30.0;
-    const GATE_HEAD_DEGREES: f64 = 1.8;
-    const GATE_NEUTRAL: f64 = 2500.0;
+    // Gates: the built-in model's measured errors on this recording with margin (measured: 17.8
+    // FAP units, 0.72°, nMAE 0.310, neutral frame 846; all-zero: 19.1, 4.32°).
+    const GATE_TRANSLATION: f64 = 19.0;
+    const GATE_HEAD_DEGREES: f64 = 1.1;
+    const GATE_NMAE: f64 = 0.36;
+    const GATE_NEUTRAL: f64 = 1500.0;
 
     #[test]
     fn load_names_the_file_and_refuses_other_versions_and_corrupt_files() {

@@ -114,7 +114,7 @@ impl Recording {
     pub fn training_sequence(&self) -> Result<TrainingSequence, LearnError> {
         let frames: Vec<Option<&[Point2]>> = self.landmarks.iter().map(|l| Some(l.as_slice())).collect();
         let phi = track_phi(&frames, 0).map_err(|e| LearnError::Data(format!("{}: {e}", self.name)))?;
-        let d = crate::features::PHI_LEN;
+        let d = crate::features::TRACK_PHI_LEN;
         let mut m = DMatrix::zeros(phi.len(), d);
         for (t, row) in phi.iter().enumerate() {
             let row = row
@@ -281,9 +281,19 @@ pub fn score(decoder: Decoder, pairs: &[(DMatrix<f64>, DMatrix<f64>)]) -> Heldou
 
 /// Score a track mapper on recordings through its run-time path (landmarks in, FAPs out).
 pub fn evaluate(tm: &TrackMapper, recs: &[Recording]) -> Result<HeldoutScore, LearnError> {
+    Ok(score(tm.decoder, &predictions(tm, recs)?))
+}
+
+/// Predicted and true Ψ (T × 51) of one recording.
+pub type PsiPair = (DMatrix<f64>, DMatrix<f64>);
+
+/// (predicted, true) Ψ of every recording through the run-time path.
+pub fn predictions(
+    tm: &TrackMapper,
+    recs: &[Recording],
+) -> Result<Vec<PsiPair>, LearnError> {
     let faps = paper_fap_numbers();
-    let pairs: Vec<(DMatrix<f64>, DMatrix<f64>)> = recs
-        .par_iter()
+    recs.par_iter()
         .map(|r| {
             let frames: Vec<Option<&[Point2]>> = r.landmarks.iter().map(|l| Some(l.as_slice())).collect();
             let m = tm.map_landmarks(&frames, r.faps.fps, Some(0))?;
@@ -292,9 +302,11 @@ pub fn evaluate(tm: &TrackMapper, recs: &[Recording]) -> Result<HeldoutScore, Le
             });
             Ok((pred, r.psi()))
         })
-        .collect::<Result<_, LearnError>>()?;
-    Ok(score(tm.decoder, &pairs))
+        .collect()
 }
+
+/// Per-FAP gains tried.
+pub const GAINS: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
 
 /// Ψ columns of head pose (48–50) and eyeball rotations (23–26): the global columns of
 /// [`MapperConfig::global_columns`] when pose is separated from expression.
@@ -369,11 +381,33 @@ pub fn states_table(
 pub struct TrainingReport {
     pub summary: TrainingSummary,
     pub post: PostProcess,
+    /// The chosen decoder with its post-processing and per-FAP gains, on the held-out recordings the
+    /// gains were chosen on (so optimistic; the crate's regression test measures unseen data).
+    pub chosen: HeldoutScore,
     pub table: Vec<StatesRow>,
     /// Held-out scores through the HMM path per frame too: (decoder, post-processing, score).
     pub variants: Vec<(Decoder, PostProcess, HeldoutScore)>,
     pub mlp_final_mse: Vec<f64>,
     pub pca_variance_kept: f64,
+    /// The ridge λ chosen per FAP (output column).
+    pub ridge_lambdas: Vec<f64>,
+}
+
+/// Ridge λ tried for the global regression (Φ is whitened, so λ is in units of frames).
+pub const RIDGE_LAMBDAS: [f64; 5] = [1.0, 30.0, 300.0, 3000.0, 30000.0];
+/// Output smoothing σ (frames) tried.
+pub const SMOOTHING_SIGMAS: [f64; 4] = [0.0, 1.0, 2.0, 4.0];
+
+fn stack_rows(mats: impl Iterator<Item = DMatrix<f64>>) -> DMatrix<f64> {
+    let mats: Vec<DMatrix<f64>> = mats.collect();
+    let cols = mats.first().map_or(0, |m| m.ncols());
+    let mut out = DMatrix::zeros(mats.iter().map(|m| m.nrows()).sum(), cols);
+    let mut r = 0;
+    for m in &mats {
+        out.view_mut((r, 0), (m.nrows(), cols)).copy_from(m);
+        r += m.nrows();
+    }
+    out
 }
 
 /// Train a track mapper on `train`, pick the decoder and post-processing that score best on
@@ -402,13 +436,44 @@ pub fn train_track_mapper(
         PostProcess::default(),
         TrainingSummary::default(),
     );
+    // The global regression's λ (it also gives every decoder the head pose), chosen on held-out data.
+    let x_all = stack_rows(tr.iter().map(|s| tm.mapper.project(&s.phi)));
+    let z_all = stack_rows(tr.iter().map(|s| tm.mapper.standardise_psi(&s.psi)));
+    // λ per FAP: each output row of the global regression from the λ whose held-out MAE on that
+    // FAP is lowest (head pose wants little shrinkage, barely visible FAPs a lot).
+    let f = paper_fap_numbers().len();
+    let mut per_lambda = Vec::new();
+    for lambda in RIDGE_LAMBDAS {
+        let reg = crate::mapper::Linear::ridge(&x_all, &z_all, lambda);
+        tm.mapper.global_regression = reg.clone();
+        tm.post = PostProcess { smooth_sigma_frames: 2.0, anchor_neutral: true, gains: vec![] };
+        let pairs = predictions(&tm, heldout)?;
+        let mae: Vec<f64> = (0..f)
+            .map(|c| {
+                pairs
+                    .iter()
+                    .map(|(p, t)| (0..t.nrows()).map(|r| (p[(r, c)] - t[(r, c)]).abs()).sum::<f64>())
+                    .sum()
+            })
+            .collect();
+        per_lambda.push((lambda, reg, mae));
+    }
+    let mut w = per_lambda[0].1.w.clone();
+    let mut lambdas = Vec::with_capacity(f);
+    for c in 0..f {
+        let best = per_lambda.iter().min_by(|a, b| a.2[c].total_cmp(&b.2[c])).expect("λ grid is not empty");
+        w.row_mut(c).copy_from(&best.1.w.row(c));
+        lambdas.push(best.0);
+    }
+    tm.mapper.global_regression = crate::mapper::Linear { w };
+    tm.config.ridge_lambda = lambdas.iter().sum::<f64>() / f as f64;
     for decoder in Decoder::ALL {
-        for sigma in [0.0, 1.0, 2.0] {
+        for sigma in SMOOTHING_SIGMAS {
             for anchor in [false, true] {
                 tm.decoder = decoder;
-                tm.post = PostProcess { smooth_sigma_frames: sigma, anchor_neutral: anchor };
+                tm.post = PostProcess { smooth_sigma_frames: sigma, anchor_neutral: anchor, gains: vec![] };
                 let s = evaluate(&tm, heldout)?;
-                variants.push((decoder, tm.post, s));
+                variants.push((decoder, tm.post.clone(), s));
             }
         }
     }
@@ -419,6 +484,21 @@ pub fn train_track_mapper(
         .ok_or_else(|| LearnError::Data("no held-out recordings".into()))?;
     tm.decoder = best.0;
     tm.post = best.1;
+    // Per-FAP gains on the chosen decoder's held-out output.
+    let pairs = predictions(&tm, heldout)?;
+    let f = paper_fap_numbers().len();
+    tm.post.gains = (0..f)
+        .map(|c| {
+            let err = |g: f64| -> f64 {
+                pairs
+                    .iter()
+                    .map(|(p, t)| (0..t.nrows()).map(|r| (g * p[(r, c)] - t[(r, c)]).abs()).sum::<f64>())
+                    .sum()
+            };
+            GAINS.iter().copied().min_by(|a, b| err(*a).total_cmp(&err(*b))).unwrap_or(1.0)
+        })
+        .collect();
+    let chosen = evaluate(&tm, heldout)?;
     stage("tables II and III");
     let table = states_table(&tm.mapper, cfg, &tr, &ho, table_cs);
     let z_ho: Vec<DMatrix<f64>> = ho
@@ -443,7 +523,10 @@ pub fn train_track_mapper(
                 .map(|v| v.2.clone())
         })
         .collect();
+    let zero_pairs: Vec<(DMatrix<f64>, DMatrix<f64>)> =
+        heldout.iter().map(|r| (DMatrix::zeros(r.faps.frames.len(), r.psi().ncols()), r.psi())).collect();
     tm.summary = TrainingSummary {
+        heldout_all_zero: Some(score(Decoder::Ridge, &zero_pairs)),
         command: command.into(),
         sequences: train.len(),
         frames: rep.frames,
@@ -456,11 +539,13 @@ pub fn train_track_mapper(
     };
     let report = TrainingReport {
         summary: tm.summary.clone(),
-        post: tm.post,
+        post: tm.post.clone(),
+        chosen,
         table,
         variants,
         mlp_final_mse: rep.mlp_final_mse,
         pca_variance_kept: rep.pca_variance_kept,
+        ridge_lambdas: lambdas,
     };
     Ok((tm, report))
 }

@@ -29,6 +29,11 @@ pub struct IsodataParams {
     pub split: f64,
     /// At most this many merges per round.
     pub max_merges: usize,
+    /// Splits stop at `max_factor × C` clusters. Tou & Gonzalez allow 2C (the default); on Ψ, a
+    /// smooth, densely sampled trajectory with no natural gaps, nearly every cluster passes the
+    /// split test, so that doubles the states — the mapper uses 1.1 to get about C.
+    #[serde(default = "default_max_factor")]
+    pub max_factor: f64,
     pub seed: u64,
 }
 
@@ -41,9 +46,14 @@ impl Default for IsodataParams {
             merge: 0.75,
             split: 1.25,
             max_merges: 2,
+            max_factor: default_max_factor(),
             seed: 1,
         }
     }
+}
+
+fn default_max_factor() -> f64 {
+    2.0
 }
 
 /// The result: cluster centres and the label of every sample.
@@ -171,7 +181,8 @@ pub fn isodata(data: &DMatrix<f64>, p: &IsodataParams) -> Clustering {
         if iter == p.max_iterate {
             break;
         }
-        let split_round = k <= p.expected / 2 || (iter % 2 == 1 && k < 2 * p.expected);
+        let cap = ((p.expected as f64 * p.max_factor).ceil() as usize).max(p.expected);
+        let split_round = k <= p.expected / 2 || (iter % 2 == 1 && k < cap);
         let mut changed = false;
         if split_round {
             let mut next = Vec::with_capacity(2 * k);
@@ -183,9 +194,7 @@ pub fn isodata(data: &DMatrix<f64>, p: &IsodataParams) -> Clustering {
                         .enumerate()
                         .fold((0, 0.0), |best, (d, s)| if s > best.1 { (d, s) } else { best });
                 let big = dj[j] > dbar && counts[j] > 2 * (p.min_samples + 1);
-                if smax > p.split * mean_spread
-                    && (big || k <= p.expected / 2)
-                    && next.len() + (k - j) < 2 * p.expected
+                if smax > p.split * mean_spread && (big || k <= p.expected / 2) && next.len() + (k - j) < cap
                 {
                     let mut a = centres[j].clone();
                     let mut b = centres[j].clone();

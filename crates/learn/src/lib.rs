@@ -6,6 +6,16 @@
 //! both over a whole sequence ([`mapper`]). [`apply::TrackMapper`] is the versioned, shippable form
 //! the rest of the system calls (landmark track in, FAPs out); [`corpus`] builds the synthetic
 //! training and evaluation data and trains it.
+//!
+//! The built-in model (`models/track-mapper.json`, [`TrackMapper::builtin`]) is reproduced by
+//! ```text
+//! mpeg4face synth -o /tmp/lc3 --sequences 30 --seed 1 --xface 2
+//! mpeg4face train-mapper /tmp/lc3 -o crates/learn/models/track-mapper.json
+//! ```
+//! (30 synthetic 12-s performances and the 8 Xface streams twice, cycling over the ARKit, james and
+//! MediaPipe-canonical faces with ±10 % shape scaling, random cameras up to ±30° yaw / ±18° pitch,
+//! landmark noise σ = 1.25 % of the outer-eye-corner distance; every 5th recording held out to pick
+//! the decoder, smoothing, ridge λ per FAP and per-FAP gains). See `README.md` for what it measures.
 
 pub mod apply;
 pub mod corpus;

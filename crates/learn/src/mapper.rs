@@ -50,7 +50,7 @@ pub struct MapperConfig {
 impl Default for MapperConfig {
     fn default() -> Self {
         MapperConfig {
-            isodata: IsodataParams::default(),
+            isodata: IsodataParams { max_factor: 1.1, ..Default::default() },
             hidden: 30,
             pca_dims: 20,
             em_iterations: 15,
@@ -154,7 +154,8 @@ fn stack(mats: impl Iterator<Item = DMatrix<f64>>) -> DMatrix<f64> {
 }
 
 impl Mapper {
-    fn project(&self, phi: &DMatrix<f64>) -> DMatrix<f64> {
+    /// Φ (T × D) to the whitened PCA coordinates the regressions and MLPs take.
+    pub fn project(&self, phi: &DMatrix<f64>) -> DMatrix<f64> {
         let mut c = phi.clone();
         for mut row in c.row_iter_mut() {
             for (v, m) in row.iter_mut().zip(&self.phi_mean) {
@@ -164,7 +165,8 @@ impl Mapper {
         c * self.phi_pca.transpose()
     }
 
-    fn standardise_psi(&self, psi: &DMatrix<f64>) -> DMatrix<f64> {
+    /// Ψ standardised per FAP.
+    pub fn standardise_psi(&self, psi: &DMatrix<f64>) -> DMatrix<f64> {
         DMatrix::from_fn(psi.nrows(), psi.ncols(), |t, f| (psi[(t, f)] - self.psi_mean[f]) / self.psi_std[f])
     }
 
