@@ -288,10 +288,7 @@ pub fn evaluate(tm: &TrackMapper, recs: &[Recording]) -> Result<HeldoutScore, Le
 pub type PsiPair = (DMatrix<f64>, DMatrix<f64>);
 
 /// (predicted, true) Ψ of every recording through the run-time path.
-pub fn predictions(
-    tm: &TrackMapper,
-    recs: &[Recording],
-) -> Result<Vec<PsiPair>, LearnError> {
+pub fn predictions(tm: &TrackMapper, recs: &[Recording]) -> Result<Vec<PsiPair>, LearnError> {
     let faps = paper_fap_numbers();
     recs.par_iter()
         .map(|r| {
