@@ -364,3 +364,36 @@ pub fn run_train(a: &TrainMapperArgs) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn synth_writes_a_corpus_that_train_mapper_reads_back_exactly() {
+        let dir = tempfile::tempdir().unwrap();
+        let data = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"));
+        let a = SynthArgs {
+            output: dir.path().to_path_buf(),
+            sequences: 2,
+            seed: 5,
+            seconds: 1.0,
+            subjects: "arkit".into(),
+            xface: 0,
+            max_angle: 30.0,
+            noise: 0.0125,
+            render: false,
+            data: Some(data),
+        };
+        run_synth(&a).unwrap();
+        let recs = load_corpus(dir.path()).unwrap();
+        assert_eq!(recs.len(), 2);
+        assert_eq!(recs[0].faps.frames.len(), 26, "a neutral frame, then 1 s at 25 fps");
+        let ts = recs[0].training_sequence().unwrap();
+        assert!(ts.phi.row(0).iter().all(|v| v.abs() < 1e-9), "frame 0 is the neutral");
+        let written = std::fs::read_to_string(dir.path().join(format!("{}.psi.csv", recs[0].name))).unwrap();
+        assert_eq!(written.lines().count(), 27);
+        let e = load_corpus(&dir.path().join("nope")).unwrap_err().to_string();
+        assert!(e.contains("corpus.json"), "{e}");
+    }
+}
