@@ -318,6 +318,10 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
     for (label, cam_file) in [("camera", Some(dir.join("camera.json"))), ("learned", None)] {
         let path = crate::cmd_run::FapPath::from_args(cam_file.as_deref(), None)?;
         let (pred, _, _) = path.faps(&exact_track, Some(0)).with_context(|| format!("{label}, exact landmarks"))?;
+        if a.keep.is_some() {
+            let f = dir.join(format!("exact-{label}.fap"));
+            fba::fapfile::write(&f, &pred, fba::fapfile::Dialect::Mpeg4).map_err(user)?;
+        }
         let (groups, rel, corr) = compare(&truth, &pred);
         paths.push(PathReport {
             path: path.describe(),
