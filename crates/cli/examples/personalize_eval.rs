@@ -102,9 +102,27 @@ fn main() -> anyhow::Result<()> {
         }
     }
     if let Some(dir) = out {
+        let im = |i: &image::RgbImage| Frame { width: i.width(), height: i.height(), rgb: i.as_raw().clone() };
         for (name, f) in &pictures {
             f.save_png(&dir.join(format!("{name}.png")))?;
         }
+        // two strips for the README (256 px tiles)
+        let tile = |f: &Frame| {
+            let img = image::RgbImage::from_raw(f.width, f.height, f.rgb.clone()).expect("frame size");
+            let t = image::imageops::resize(&img, 256, 256, image::imageops::FilterType::Triangle);
+            Frame { width: 256, height: 256, rgb: t.into_raw() }
+        };
+        let get = |n: &str| pictures.iter().find(|p| p.0 == n).map(|p| p.1.clone()).expect("picture");
+        let strip = |frames: Vec<Frame>| {
+            let mut it = frames.iter().map(tile);
+            let first = it.next().expect("a frame");
+            it.fold(first, |a, b| animate::compose::side_by_side(&a, &b, [255, 255, 255]))
+        };
+        strip(vec![im(&scene.front), im(&scene.side), get("fitted-shape-right45"), get("atlas")])
+            .save_png(&dir.join("personal-inputs-fit.png"))?;
+        let scan = |n: &str| scene.views.iter().find(|v| v.0 == n).map(|v| v.2.clone()).expect("view");
+        strip(vec![scan("right45"), get("fitted-right45"), get("generic-right45"), scan("left45"), get("fitted-left45")])
+            .save_png(&dir.join("personal-rerender.png"))?;
         println!("pictures written to {}", dir.display());
     }
     Ok(())

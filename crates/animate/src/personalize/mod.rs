@@ -286,7 +286,7 @@ pub fn personalize(
     }
     let (alpha, beta, tie_rms_px) = fit_line(&pairs);
     let tie_rms = tie_rms_px / alpha.abs();
-    if pairs.len() < 3 || !(alpha < 0.0) {
+    if pairs.len() < 3 || alpha.is_nan() || alpha >= 0.0 {
         return Err(AnimateError::invalid(
             "side photo",
             "its profile points do not line up with the frontal landmarks (the face should be upright in both)",

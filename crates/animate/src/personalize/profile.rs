@@ -314,7 +314,7 @@ pub fn find_profile(mask: &Mask, facing: Option<Facing>, what: &str) -> Result<P
         let b = bump_at(&s, delta, y);
         let b = b / height;
         bumps.push(b);
-        if !(b >= MIN_PROFILE_BUMP) {
+        if b.is_nan() || b < MIN_PROFILE_BUMP {
             continue;
         }
         let p = features(mask, f, &s, y, delta, height, 0.004 * height);
@@ -462,7 +462,8 @@ mod tests {
                 + g(250.0, 7.0, 10.0)
                 + g(275.0, 7.0, 9.0)
                 + g(320.0, 14.0, 12.0)
-                - g(160.0, 10.0, 6.0);
+                - g(160.0, 10.0, 6.0)
+                - 0.8 * (t - 340.0).max(0.0); // the neck recedes below the chin
             for x in 40..(reach as usize).min(w) {
                 let xx = if facing == Facing::Right { x } else { w - 1 - x };
                 data[y * w + xx] = true;
