@@ -102,7 +102,8 @@ fn main() -> anyhow::Result<()> {
         }
     }
     if let Some(dir) = out {
-        let im = |i: &image::RgbImage| Frame { width: i.width(), height: i.height(), rgb: i.as_raw().clone() };
+        let im =
+            |i: &image::RgbImage| Frame { width: i.width(), height: i.height(), rgb: i.as_raw().clone() };
         for (name, f) in &pictures {
             f.save_png(&dir.join(format!("{name}.png")))?;
         }
@@ -121,8 +122,14 @@ fn main() -> anyhow::Result<()> {
         strip(vec![im(&scene.front), im(&scene.side), get("fitted-shape-right45"), get("atlas")])
             .save_png(&dir.join("personal-inputs-fit.png"))?;
         let scan = |n: &str| scene.views.iter().find(|v| v.0 == n).map(|v| v.2.clone()).expect("view");
-        strip(vec![scan("right45"), get("fitted-right45"), get("generic-right45"), scan("left45"), get("fitted-left45")])
-            .save_png(&dir.join("personal-rerender.png"))?;
+        strip(vec![
+            scan("right45"),
+            get("fitted-right45"),
+            get("generic-right45"),
+            scan("left45"),
+            get("fitted-left45"),
+        ])
+        .save_png(&dir.join("personal-rerender.png"))?;
         println!("pictures written to {}", dir.display());
     }
     Ok(())
