@@ -130,7 +130,23 @@ pub fn read_glb_model(path: &Path) -> Result<FaceModel> {
     if let Some(a) = attr("TEXCOORD_0") {
         let uv = floats(a, 2)?;
         mesh.uvs = uv.chunks_exact(2).map(|q| [q[0], 1.0 - q[1]]).collect();
-        mesh.uv_triangles = Some(indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect());
+        // corners that shared one texture coordinate (the exporter's marker for untextured parts such
+        // as eyeballs and mouth cavity, drawn with vertex colours) keep one index, as in the model
+        let uvs = &mesh.uvs;
+        mesh.uv_triangles = Some(
+            indices
+                .chunks_exact(3)
+                .map(|t| {
+                    let same =
+                        uvs[t[0] as usize] == uvs[t[1] as usize] && uvs[t[1] as usize] == uvs[t[2] as usize];
+                    if same {
+                        [t[0]; 3]
+                    } else {
+                        [t[0], t[1], t[2]]
+                    }
+                })
+                .collect(),
+        );
     }
     if let Some(a) = attr("COLOR_0") {
         let c = floats(a, 3)?;
