@@ -218,7 +218,13 @@ pub fn run(a: &BenchRunArgs) -> anyhow::Result<()> {
     }
     // Deform and render share the parallel time in their one-core proportion.
     let share = if td + tr > 0.0 { td / (td + tr) } else { 0.5 };
-    let all = figures(decode, track_t, faps_t, StageTime::new(par * share, n), StageTime::new(par * (1.0 - share), n));
+    let all = figures(
+        decode,
+        track_t,
+        faps_t,
+        StageTime::new(par * share, n),
+        StageTime::new(par * (1.0 - share), n),
+    );
 
     let (peer_json, peer_note) = if a.no_peer {
         (None, Some("not run (--no-peer)".to_string()))
@@ -265,7 +271,13 @@ pub fn run(a: &BenchRunArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn figures(decode: StageTime, track: StageTime, faps: StageTime, deform: StageTime, render: StageTime) -> Figures {
+fn figures(
+    decode: StageTime,
+    track: StageTime,
+    faps: StageTime,
+    deform: StageTime,
+    render: StageTime,
+) -> Figures {
     let n = track.frames as f64;
     let lf = decode.seconds + track.seconds + faps.seconds;
     let all = lf + deform.seconds + render.seconds;
@@ -308,7 +320,9 @@ fn print(r: &BenchReport) {
                 p["frames"]
             );
             if let (Some(a), Some(b)) = (r.speedup_vs_peer, r.speedup_vs_peer_with_render) {
-                println!("ours / peer on one core: {a:.2}x (decode+track+FAPs), {b:.2}x (with 3-D rendering)");
+                println!(
+                    "ours / peer on one core: {a:.2}x (decode+track+FAPs), {b:.2}x (with 3-D rendering)"
+                );
             }
         }
         (None, Some(note)) => println!("peer: {note}"),

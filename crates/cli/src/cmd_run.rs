@@ -124,7 +124,11 @@ impl FapPath {
     }
 
     /// FAPs for every frame of `track`, the neutral frame used, and the decoder's name.
-    pub fn faps(&self, track: &Track, neutral: Option<usize>) -> anyhow::Result<(FapSequence, usize, String)> {
+    pub fn faps(
+        &self,
+        track: &Track,
+        neutral: Option<usize>,
+    ) -> anyhow::Result<(FapSequence, usize, String)> {
         match self {
             FapPath::Camera { camera, .. } => {
                 let mut t2 = recon::pipeline::Track2d::from_track(track);
@@ -327,7 +331,8 @@ fn side_by_side(
         image::imageops::replace(&mut canvas, &src, 0, 0);
         image::imageops::replace(&mut canvas, &face, sw as i64, 0);
         if writer.is_none() {
-            writer = Some(VideoWriter::create(out, canvas.width(), canvas.height(), track.fps).map_err(user)?);
+            writer =
+                Some(VideoWriter::create(out, canvas.width(), canvas.height(), track.fps).map_err(user)?);
         }
         if let Some(w) = writer.as_mut() {
             w.write(&canvas).map_err(|e| user(format!("{}: frame {k}: {e}", out.display())))?;
@@ -356,7 +361,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     check_size(args.size)?;
     let out = args.output.as_ref().context("-o OUTDIR is required")?;
-    std::fs::create_dir_all(out).map_err(|e| user(format!("{}: cannot create the folder: {e}", out.display())))?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| user(format!("{}: cannot create the folder: {e}", out.display())))?;
     // Everything that can fail on a bad argument fails before the long work starts.
     let path = FapPath::from_args(args.camera.as_deref(), args.mapper.as_deref())?;
     let data = data_dir(&args.data);
@@ -579,7 +585,8 @@ fn run_live(args: &RunArgs) -> anyhow::Result<()> {
             model: tracker.model().to_string(),
             frames: all.clone(),
         };
-        fba::write_atomic(&out.join("track.json"), serde_json::to_string(&track)?.as_bytes()).map_err(user)?;
+        fba::write_atomic(&out.join("track.json"), serde_json::to_string(&track)?.as_bytes())
+            .map_err(user)?;
         fba::fapfile::write(&out.join("anim.fap"), &faps, fba::fapfile::Dialect::Mpeg4).map_err(user)?;
     }
     if !lat.is_empty() {
@@ -661,7 +668,8 @@ mod tests {
 
     #[test]
     fn untracked_runs_are_inclusive_ranges() {
-        let fs: Vec<TrackFrame> = [true, false, false, true, false].iter().enumerate().map(|(i, &f)| frame(i, f)).collect();
+        let fs: Vec<TrackFrame> =
+            [true, false, false, true, false].iter().enumerate().map(|(i, &f)| frame(i, f)).collect();
         assert_eq!(untracked_runs(&fs), vec![[1, 2], [4, 4]]);
         assert!(untracked_runs(&[frame(0, true)]).is_empty());
     }

@@ -317,7 +317,8 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
     }
     for (label, cam_file) in [("camera", Some(dir.join("camera.json"))), ("learned", None)] {
         let path = crate::cmd_run::FapPath::from_args(cam_file.as_deref(), None)?;
-        let (pred, _, _) = path.faps(&exact_track, Some(0)).with_context(|| format!("{label}, exact landmarks"))?;
+        let (pred, _, _) =
+            path.faps(&exact_track, Some(0)).with_context(|| format!("{label}, exact landmarks"))?;
         if a.keep.is_some() {
             let f = dir.join(format!("exact-{label}.fap"));
             fba::fapfile::write(&f, &pred, fba::fapfile::Dialect::Mpeg4).map_err(user)?;
@@ -411,8 +412,14 @@ fn print_report(r: &SelftestReport) {
         r.frames, r.model, r.size, r.size, r.head_degrees, r.seed
     );
     for p in &r.paths {
-        println!("\n{} — {} landmarks: {}/{} frames with a face", p.path, p.landmarks, p.tracked_frames, p.frames);
-        println!("  {:24} {:>6} {:>10} {:>10} {:>9} {:>6}", "group", "FAPs", "RMS err", "RMS true", "err/true", "corr");
+        println!(
+            "\n{} — {} landmarks: {}/{} frames with a face",
+            p.path, p.landmarks, p.tracked_frames, p.frames
+        );
+        println!(
+            "  {:24} {:>6} {:>10} {:>10} {:>9} {:>6}",
+            "group", "FAPs", "RMS err", "RMS true", "err/true", "corr"
+        );
         for g in &p.groups {
             println!(
                 "  {:24} {:>6} {:>10.1} {:>10.1} {:>9.2} {:>6.2}",
@@ -424,7 +431,10 @@ fn print_report(r: &SelftestReport) {
                 g.correlation
             );
         }
-        println!("  mean over groups: err/true {:.2}, correlation {:.2}", p.overall_relative, p.overall_correlation);
+        println!(
+            "  mean over groups: err/true {:.2}, correlation {:.2}",
+            p.overall_relative, p.overall_correlation
+        );
     }
 }
 
@@ -455,7 +465,12 @@ mod tests {
 
     #[test]
     fn the_calibrated_camera_projects_like_the_renderer() {
-        let cam = animate::render::Camera { eye: [10.0, 20.0, 300.0], target: [0.0, 0.0, 0.0], up: [0.0, 1.0, 0.0], fov_y_deg: 25.0 };
+        let cam = animate::render::Camera {
+            eye: [10.0, 20.0, 300.0],
+            target: [0.0, 0.0, 0.0],
+            up: [0.0, 1.0, 0.0],
+            fov_y_deg: 25.0,
+        };
         let c = calibrated(&cam, 400);
         // The target is on the optical axis: the image centre.
         let p = c.project(&nalgebra::Vector3::zeros()).unwrap();

@@ -4,16 +4,16 @@
 //! (the message names the input and what was wrong), 2 an internal error.
 
 mod cmd_animate;
-mod cmd_bench_run;
 mod cmd_asm;
+mod cmd_bench_run;
 mod cmd_bench_track;
 mod cmd_eval;
 mod cmd_extract;
 mod cmd_fap;
-mod cmd_run;
-mod cmd_selftest;
 mod cmd_learn;
 mod cmd_personalize;
+mod cmd_run;
+mod cmd_selftest;
 mod cmd_track;
 mod exit;
 mod plot;

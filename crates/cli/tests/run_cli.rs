@@ -45,14 +45,22 @@ fn run_writes_every_output_for_a_real_clip() {
     let clip = data().join("video/carphone.mp4");
     let o = mpeg4face(&["run", clip.to_str().unwrap(), "-o", out.to_str().unwrap(), "--size", "256"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for f in
-        ["track.json", "overlay.mp4", "anim.fap", "anim.glb", "arkit.csv", "side_by_side.mp4", "faps.png", "summary.json"]
-    {
+    for f in [
+        "track.json",
+        "overlay.mp4",
+        "anim.fap",
+        "anim.glb",
+        "arkit.csv",
+        "side_by_side.mp4",
+        "faps.png",
+        "summary.json",
+    ] {
         let m = std::fs::metadata(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(m.len() > 100, "{f} is {} bytes", m.len());
     }
     no_temp_files(&out);
-    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["frames"], 120);
     assert!(s["tracked_frames"].as_u64().unwrap() >= 110, "{s}");
     assert!(s["fap_path"].as_str().unwrap().contains("learned mapper"), "{s}");
@@ -71,7 +79,15 @@ fn run_writes_every_output_for_a_real_clip() {
     assert_eq!(&glb[..4], b"glTF");
     // The side-by-side video has every frame.
     let probe = Command::new("ffprobe")
-        .args(["-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries", "stream=nb_read_frames"])
+        .args([
+            "-v",
+            "error",
+            "-count_frames",
+            "-select_streams",
+            "v:0",
+            "-show_entries",
+            "stream=nb_read_frames",
+        ])
         .args(["-of", "csv=p=0"])
         .arg(out.join("side_by_side.mp4"))
         .output()
@@ -89,7 +105,8 @@ fn a_face_that_leaves_is_marked_not_invented() {
     let clip = data().join("video/py-feat/face_noface.mov");
     let o = mpeg4face(&["run", clip.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-video"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     let untracked = s["untracked"].as_array().unwrap();
     assert!(!untracked.is_empty(), "{s}");
     let tracked = s["tracked_frames"].as_u64().unwrap();
@@ -119,14 +136,28 @@ fn bad_inputs_give_clear_errors() {
     assert!(!out.join("anim.fap").exists());
     // A missing camera file: exit 1 before any work, the message names the file.
     let out = dir.path().join("nocam");
-    let o = mpeg4face(&["run", clip.to_str().unwrap(), "-o", out.to_str().unwrap(), "--camera", "/nonexistent/cam.json"]);
+    let o = mpeg4face(&[
+        "run",
+        clip.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--camera",
+        "/nonexistent/cam.json",
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("/nonexistent/cam.json"), "{}", stderr(&o));
     assert!(!out.join("track.json").exists());
     // A mapper file that is not one of ours.
     let bad = dir.path().join("mapper.json");
     std::fs::write(&bad, br#"{"format_version": 999, "mapper": {}}"#).unwrap();
-    let o = mpeg4face(&["run", clip.to_str().unwrap(), "-o", out.to_str().unwrap(), "--mapper", bad.to_str().unwrap()]);
+    let o = mpeg4face(&[
+        "run",
+        clip.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--mapper",
+        bad.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("mapper.json"), "{}", stderr(&o));
     // Not a video.
