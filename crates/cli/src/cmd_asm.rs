@@ -26,7 +26,7 @@ pub struct TrainAsmArgs {
     #[arg(long, default_value_t = 3)]
     pub levels: usize,
     /// Profile half-length (profiles have 2k+1 samples).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 8)]
     pub half_length: usize,
 }
 

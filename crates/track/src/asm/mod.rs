@@ -21,6 +21,22 @@
 //! `mpeg4face train-asm DIR -o asm.json` learns a model from `.pts` annotations; the committed
 //! [`DEFAULT_MODEL_JSON`] was learnt on the LFPW train images whose index is not a multiple of 4, so the
 //! other quarter is held out for `eval-landmarks --method asm --holdout 4`.
+//!
+//! Measured (`mpeg4face eval-landmarks ../shared/data/landmarks/lfpw-train --holdout 4 --method M`, the
+//! 202 held-out images, detector HOG then SeetaFace, 201 found; NME by the outer eye corners):
+//!
+//! | method | NME68 mean / median | NME51 | failures > 8% | E (px, IOD ≈ 102 px) |
+//! |---|---|---|---|---|
+//! | ERT (dlib's model) | 2.87% / 2.53% | 2.35% | 1.0% | 2.89 |
+//! | mean shape in the box (no search) | 16.58% / 15.74% | — | — | — |
+//! | this ASM (profiles of 17 samples, 3 levels) | 12.18% / 10.81% | 8.93% | 75.1% | 12.19 |
+//! | the same with profiles of 9 samples | 14.52% / 12.67% | 10.89% | 93.0% | 14.54 |
+//! | coarse-to-fine + ASM ([`crate::c2f`]) | 24.32% / 16.30% | 19.53% | 77.1% | 23.96 |
+//!
+//! The ASM improves on its start but stays far from the ERT and from the paper's figure (E = 2.59 px at
+//! ~60 px eye distance, ≈ 4.3%, on their own 300-face database with 103 points, leave-one-out): its
+//! profile search from a detector box converges only part of the way. (dlib's ERT was trained on
+//! 300-W, which includes LFPW train, so its figure here is not held out.)
 
 use std::path::Path;
 

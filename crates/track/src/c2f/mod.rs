@@ -26,6 +26,12 @@
 //!
 //! [`C2fResult`] keeps the shape after step 6 (`coarse`) and after step 7 (`points`), so both are
 //! measured (`eval-landmarks --method c2f`, and the ignored test `c2f::tests::measure`).
+//!
+//! Measured on the 202 held-out LFPW train images (table in [`crate::asm`]): NME68 mean 24.3%, median
+//! 16.3% — worse than the ASM alone from the box (12.2%). The located organs are often off: the
+//! darkest iris-sized square is pulled up to the upper lid's lashes, the projection valleys pick the
+//! wrong row on bearded or shadowed faces, and a single wrong iris ruins the pose of the whole shape.
+//! The paper reports no figure for this stage alone.
 
 use image::{GrayImage, RgbImage};
 use serde::{Deserialize, Serialize};

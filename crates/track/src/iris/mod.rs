@@ -24,7 +24,19 @@
 //! known iris centre and radius ([`synthetic`]: random eye size 18–70 px, gaze, lid opening, iris colour,
 //! lashes, specular highlight, blur, noise; the landmarks given to the locator carry ERT-like noise).
 //! `cargo test -p track --release --lib iris::tests::measure -- --ignored --exact --nocapture` prints the
-//! figures, quoted in the crate README.
+//! figures (1000 scenes, 1795 open and 205 closed eyes; error in % of the eye's corner distance):
+//!
+//! | landmark noise (σ, % IOD) | open eyes found | centre error mean / median | within 10% | radius error | closed eyes rejected |
+//! |---|---|---|---|---|---|
+//! | 0 | 100% | 1.93% / 1.12% (0.88 px) | 99.4% | 6.4% | 205/205 |
+//! | 1.5 (ERT-like) | 100% | 2.40% / 1.13% (1.10 px) | 98.1% | 6.7% | 203/205 |
+//! | 3.0 | 99.4% | 3.19% / 1.40% (1.43 px) | 96.8% | 7.8% | 135/205 |
+//!
+//! The centroid of the six eye landmarks, for comparison, is off by 12.3–13.3% on the same scenes (gaze
+//! moves the iris, not the lids). Closed eyes are judged by the landmarks' eye aspect ratio alone, so
+//! rejection degrades with landmark noise. Eyes narrower than [`IrisParams::min_eye_width`] (8 px; e.g.
+//! carphone's 176×144 face) are skipped. Speed: ≈ 4 ms per face (both eyes) on the loaded 2-core
+//! machine, against 1.4–1.6 ms for the ERT in the same run (`mpeg4face bench track`).
 
 pub mod synthetic;
 
