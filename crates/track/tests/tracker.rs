@@ -54,7 +54,21 @@ fn holds_the_face_on_carphone_and_is_steadier_than_per_frame() {
         assert!(f0.get(key).is_some(), "{key}");
     }
     assert_eq!(f0["landmarks"].as_array().unwrap().len(), 68);
-    assert!(f0["irises"].is_null());
+    // Carphone's eyes are about 7 px wide, under the iris locator's 8-px minimum in most frames; where
+    // irises are given, each lies inside its eye's landmark bounding box.
+    for f in &k.frames {
+        if let (Some(ir), Some(l)) = (&f.irises, &f.landmarks) {
+            for (c, idx) in ir.iter().zip([42..48, 36..42]) {
+                let xs: Vec<f32> = idx.clone().map(|i| l[i][0]).collect();
+                let ys: Vec<f32> = idx.map(|i| l[i][1]).collect();
+                let inside = |v: f32, s: &[f32]| {
+                    v >= s.iter().copied().fold(f32::MAX, f32::min) - 1.0
+                        && v <= s.iter().copied().fold(f32::MIN, f32::max) + 1.0
+                };
+                assert!(inside(c[0], &xs) && inside(c[1], &ys), "frame {}: iris {c:?}", f.index);
+            }
+        }
+    }
 }
 
 #[test]
