@@ -6,6 +6,15 @@
 //!
 //! The process pins itself (and so its ffmpeg child and the peer) to one CPU first. Frames are decoded
 //! once into memory; the tracking figures exclude decoding, `track_with_decode_fps` adds it back.
+//!
+//! Measured (`mpeg4face bench track carphone720.mp4`, carphone upscaled to 720×576 with
+//! `ffmpeg -i carphone.mp4 -vf scale=720:576 -c:v libx264 -crf 18 carphone720.mp4`, 120 frames, one
+//! pinned core of the shared 2-core machine, load average ≈ 4): ours — decode 172 fps, detection
+//! (SeetaFace then Haar) 63 ms, ERT 0.62 ms per face, irises 1.29 ms per face, Kalman-PCA tracking
+//! 346 fps with irises (per frame: grey 0.55 + landmarks 0.44 + irises 1.30 + detection 0.56 +
+//! Kalman/other 0.04 ms), every frame tracked with one detection; dlib 20.0.1 — HOG detection 38 ms,
+//! landmarks 0.90 ms per face, re-detection every 10th frame 198 fps (no irises), detection every frame
+//! 24 fps. Ratios: tracking 1.75× dlib's, landmark fit 1.46× faster, detection 0.60× (slower).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
