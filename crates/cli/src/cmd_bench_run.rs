@@ -298,7 +298,8 @@ fn print(r: &BenchReport) {
         r.video, r.width, r.height, r.frames, r.tracked_frames, r.detections, r.fap_path
     );
     println!("{:28} {:>12} {:>12}", "stage (fps)", "one core", format!("{} threads", r.threads));
-    let rows: [(&str, fn(&Figures) -> f64); 7] = [
+    type Row = (&'static str, fn(&Figures) -> f64);
+    let rows: [Row; 7] = [
         ("decode (ffmpeg pipe)", |f| f.decode.fps),
         ("track (detect+ERT+Kalman)", |f| f.track.fps),
         ("FAPs", |f| f.faps.fps),

@@ -349,7 +349,7 @@ fn side_by_side(
 }
 
 fn check_size(size: u32) -> anyhow::Result<()> {
-    if !(64..=2048).contains(&size) || size % 2 != 0 {
+    if !(64..=2048).contains(&size) || !size.is_multiple_of(2) {
         return Err(user(format!("--size {size} must be an even number in 64..=2048")));
     }
     Ok(())

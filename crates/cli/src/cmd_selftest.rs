@@ -224,7 +224,7 @@ fn performance(a: &SelftestArgs) -> FapSequence {
 }
 
 pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
-    if !(128..=1024).contains(&a.size) || a.size % 2 != 0 {
+    if !(128..=1024).contains(&a.size) || !a.size.is_multiple_of(2) {
         return Err(user(format!("--size {} must be an even number in 128..=1024", a.size)));
     }
     if a.frames == 0 || a.frames > 5000 {
