@@ -235,7 +235,7 @@ fn selftest_end_to_end_accuracy_does_not_regress() {
     assert!(o.status.success(), "{}", stderr(&o));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let paths = r["paths"].as_array().unwrap();
-    assert_eq!(paths.len(), 2, "{r}");
+    assert_eq!(paths.len(), 4, "{r}");
     let group = |p: &serde_json::Value, g: u64| {
         p["groups"].as_array().unwrap().iter().find(|x| x["group"] == g).cloned().unwrap_or_default()
     };
@@ -250,10 +250,17 @@ fn selftest_end_to_end_accuracy_does_not_regress() {
     assert!(camera["overall_relative"].as_f64().unwrap() < SELFTEST_CAMERA_REL, "{camera}");
     let learned = &paths[1];
     assert!(learned["overall_relative"].as_f64().unwrap() < SELFTEST_LEARNED_REL, "{learned}");
+    // With the true landmark projections, §III-E must get head and brows nearly exact.
+    let exact = &paths[2];
+    assert_eq!(exact["landmarks"], "exact", "{exact}");
+    assert!(group(exact, 7)["relative"].as_f64().unwrap() < 0.06, "{exact}");
+    assert!(group(exact, 4)["relative"].as_f64().unwrap() < 0.3, "{exact}");
+    assert!(exact["overall_relative"].as_f64().unwrap() < SELFTEST_CAMERA_EXACT_REL, "{exact}");
 }
 
 // Measured 2026-12-15 with these settings (90 frames, 400 px, seed 7): camera path mean err/true 1.39
-// (head 0.17), learned path 0.63. See the README's closed-loop table for the per-group figures.
+// (head 0.17), learned path 0.56; with exact landmarks, camera 0.55 (head 0.02, brows 0.18). See the README's closed-loop table for the per-group figures.
 const SELFTEST_CAMERA_HEAD_REL: f64 = 0.4;
 const SELFTEST_CAMERA_REL: f64 = 1.7;
-const SELFTEST_LEARNED_REL: f64 = 0.85;
+const SELFTEST_LEARNED_REL: f64 = 0.8;
+const SELFTEST_CAMERA_EXACT_REL: f64 = 0.75;
