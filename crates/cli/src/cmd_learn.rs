@@ -13,22 +13,8 @@ use learn::dataset::View;
 use learn::mapper::MapperConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::cmd_animate::data_dir;
 use crate::exit::user;
-
-fn data_dir(arg: &Option<PathBuf>) -> PathBuf {
-    if let Some(d) = arg {
-        return d.clone();
-    }
-    if let Ok(d) = std::env::var("MPEG4FACE_DATA") {
-        return PathBuf::from(d);
-    }
-    for c in ["../shared/data", "shared/data", "../../shared/data"] {
-        if Path::new(c).join("models3d").is_dir() {
-            return PathBuf::from(c);
-        }
-    }
-    PathBuf::from("../shared/data")
-}
 
 fn bar(len: u64, msg: &str) -> ProgressBar {
     let b = ProgressBar::new(len);

@@ -7,6 +7,7 @@
 //! `--points` reads, so a wrong point can be corrected by hand and the command rerun — the paper's
 //! interactive correction step.
 
+use crate::cmd_animate::data_dir;
 use crate::exit::user;
 use animate::personalize::{self, glb, Options, PointsFile, SidePoints};
 use animate::{FaceModel, ModelChoice};
@@ -51,21 +52,6 @@ pub struct PersonalizeArgs {
 
 fn load_photo(p: &Path, what: &str) -> anyhow::Result<image::RgbImage> {
     Ok(image::open(p).map_err(|e| user(format!("{what} {}: {e}", p.display())))?.to_rgb8())
-}
-
-fn data_dir(arg: &Option<PathBuf>) -> PathBuf {
-    if let Some(d) = arg {
-        return d.clone();
-    }
-    if let Ok(d) = std::env::var("MPEG4FACE_DATA") {
-        return PathBuf::from(d);
-    }
-    for c in ["../shared/data", "shared/data", "../../shared/data"] {
-        if Path::new(c).join("models3d").is_dir() {
-            return PathBuf::from(c);
-        }
-    }
-    PathBuf::from("../shared/data")
 }
 
 fn write_points(path: &Path, pts: &PointsFile) -> anyhow::Result<()> {
