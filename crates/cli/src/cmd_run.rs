@@ -25,7 +25,7 @@ use clap::Args;
 use fba::FapSequence;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use track::tracker::{draw_overlay, Track, TrackFrame, Tracker, TrackerConfig};
+use track::tracker::{draw_overlay, Track, TrackFrame, Tracker};
 use track::video::{OpenOptions, RawSpec, VideoReader, VideoWriter};
 
 use crate::cmd_animate::{data_dir, load_model};
@@ -84,7 +84,7 @@ pub struct RunArgs {
 /// How FAPs are made from the 2-D track.
 pub enum FapPath {
     /// §III-E: a calibrated camera and the 3-D landmark model of the default face.
-    Camera { camera: recon::camera::Camera, source: String },
+    Camera { camera: recon::camera::Camera, model: Box<recon::model::FaceModel3d>, source: String },
     /// §IV: the learned mapper.
     Mapper { mapper: Box<learn::TrackMapper>, source: String },
 }
@@ -93,7 +93,8 @@ impl FapPath {
     pub fn from_args(camera: Option<&Path>, mapper: Option<&Path>) -> anyhow::Result<FapPath> {
         if let Some(c) = camera {
             let camera = recon::camera::Camera::load(c).map_err(user)?;
-            return Ok(FapPath::Camera { camera, source: c.display().to_string() });
+            let model = Box::new(recon::model::FaceModel3d::default_face());
+            return Ok(FapPath::Camera { camera, model, source: c.display().to_string() });
         }
         let (m, source) = match mapper {
             Some(p) => (learn::TrackMapper::load(p).map_err(user)?, p.display().to_string()),
@@ -130,7 +131,7 @@ impl FapPath {
         neutral: Option<usize>,
     ) -> anyhow::Result<(FapSequence, usize, String)> {
         match self {
-            FapPath::Camera { camera, .. } => {
+            FapPath::Camera { camera, model, .. } => {
                 let mut t2 = recon::pipeline::Track2d::from_track(track);
                 // The iris centres stay in track.json but do not drive the eyeballs (FAPs 23-26) yet:
                 // on the closed-loop render (`selftest`) they put the right eyeball past 51° of yaw in
@@ -138,8 +139,7 @@ impl FapPath {
                 for f in t2.frames.iter_mut().flatten() {
                     f.irises = None;
                 }
-                let model = recon::model::FaceModel3d::default_face();
-                let ex = recon::pipeline::extract_single_view(camera, &t2, neutral, &model).map_err(user)?;
+                let ex = recon::pipeline::extract_single_view(camera, &t2, neutral, model).map_err(user)?;
                 for (i, why) in ex.skipped.iter().take(5) {
                     eprintln!("warning: frame {i}: no FAPs: {why}");
                 }
@@ -228,9 +228,9 @@ pub fn open_video(args: &RunArgs) -> anyhow::Result<(VideoReader, String)> {
     Ok((VideoReader::open_with(v, &opts).map_err(user)?, v.display().to_string()))
 }
 
+/// The Kalman-PCA tracker with the default models, following face number `face`.
 pub fn new_tracker(face: usize) -> anyhow::Result<Tracker> {
-    let config = TrackerConfig { face, ..TrackerConfig::default() };
-    Tracker::with_default_models(config).map_err(|e| user(format!("loading the tracker's models: {e}")))
+    crate::cmd_track::new_tracker(true, face)
 }
 
 /// Track every frame; a decoding error ends the track at the last good frame with a warning.
@@ -523,7 +523,8 @@ fn run_live(args: &RunArgs) -> anyhow::Result<()> {
     let mut tracker = new_tracker(args.face)?;
     let (mut reader, name) = open_video(args)?;
     let info = reader.info().clone();
-    let mut neutral: Option<TrackFrame> = None;
+    // The neutral frame and the current one, as a two-frame track that is reused every frame.
+    let mut pair: Option<Track> = None;
     let mut all = Vec::new();
     let mut faps = FapSequence::new(format!("mpeg4face run --live {name}"), info.fps as f32);
     let stdout = std::io::stdout();
@@ -539,20 +540,20 @@ fn run_live(args: &RunArgs) -> anyhow::Result<()> {
         let t0 = Instant::now();
         let tf = tracker.process(&f.image, f.index, f.time_s);
         let want_neutral = args.neutral.is_none_or(|n| f.index >= n);
-        if neutral.is_none() && tf.landmarks.is_some() && want_neutral {
-            neutral = Some(tf.clone());
+        if pair.is_none() && tf.landmarks.is_some() && want_neutral {
+            pair = Some(Track {
+                fps: info.fps,
+                width: info.width,
+                height: info.height,
+                method: tracker.method().to_string(),
+                model: String::new(),
+                frames: vec![tf.clone(), tf.clone()],
+            });
         }
-        let frame = match (&neutral, &tf.landmarks) {
-            (Some(n0), Some(_)) => {
-                let pair = Track {
-                    fps: info.fps,
-                    width: info.width,
-                    height: info.height,
-                    method: tracker.method().to_string(),
-                    model: String::new(),
-                    frames: vec![n0.clone(), tf.clone()],
-                };
-                path.faps(&pair, Some(0))?.0.frames.pop().unwrap_or_default()
+        let frame = match (pair.as_mut(), &tf.landmarks) {
+            (Some(p), Some(_)) => {
+                p.frames[1].clone_from(&tf);
+                path.faps(p, Some(0))?.0.frames.pop().unwrap_or_default()
             }
             _ => fba::FapFrame::default(),
         };

@@ -138,6 +138,30 @@ pub const EYEBALL_RADIUS_PER_ES0: f64 = 0.19;
 /// 3-D positions of feature points.
 pub type FeaturePoints3d = BTreeMap<FeaturePoint, Vector3<f64>>;
 
+/// One feature point from its source; `None` for an iris that was not observed.
+fn source_point(
+    source: &FdpSource,
+    landmarks: &[Vector3<f64>],
+    irises: Option<(Vector3<f64>, Vector3<f64>)>,
+) -> Result<Option<Vector3<f64>>> {
+    let p = match source {
+        FdpSource::Landmarks([i]) => landmarks[*i],
+        FdpSource::Landmarks(ix) => ix.iter().map(|&i| landmarks[i]).sum::<Vector3<f64>>() / ix.len() as f64,
+        FdpSource::LeftIris => match irises {
+            Some((l, _)) => l,
+            None => return Ok(None),
+        },
+        FdpSource::RightIris => match irises {
+            Some((_, r)) => r,
+            None => return Ok(None),
+        },
+    };
+    if !p.iter().all(|v| v.is_finite()) {
+        return Err(ReconError::NonFinite { what: "feature points from landmarks", index: 0 });
+    }
+    Ok(Some(p))
+}
+
 /// Feature points of one frame from 3-D landmarks (68, iBUG order) and optional 3-D irises
 /// (subject's left, right).
 pub fn feature_points(
@@ -153,22 +177,7 @@ pub fn feature_points(
     }
     let mut out = BTreeMap::new();
     for (point, source) in IBUG_TO_FDP.iter() {
-        let p = match source {
-            FdpSource::Landmarks(ix) => {
-                ix.iter().map(|&i| landmarks[i]).sum::<Vector3<f64>>() / ix.len() as f64
-            }
-            FdpSource::LeftIris => match irises {
-                Some((l, _)) => l,
-                None => continue,
-            },
-            FdpSource::RightIris => match irises {
-                Some((_, r)) => r,
-                None => continue,
-            },
-        };
-        if !p.iter().all(|v| v.is_finite()) {
-            return Err(ReconError::NonFinite { what: "feature points from landmarks", index: 0 });
-        }
+        let Some(p) = source_point(source, landmarks, irises)? else { continue };
         out.insert(*point, p);
     }
     Ok(out)
@@ -206,23 +215,7 @@ fn landmark_slots(
     }
     let mut out: Slots = [None; IBUG_TO_FDP.len()];
     for (slot, (_, source)) in out.iter_mut().zip(IBUG_TO_FDP.iter()) {
-        let p = match source {
-            FdpSource::Landmarks([i]) => landmarks[*i],
-            FdpSource::Landmarks(ix) => {
-                ix.iter().map(|&i| landmarks[i]).sum::<Vector3<f64>>() / ix.len() as f64
-            }
-            FdpSource::LeftIris => match irises {
-                Some((l, _)) => l,
-                None => continue,
-            },
-            FdpSource::RightIris => match irises {
-                Some((_, r)) => r,
-                None => continue,
-            },
-        };
-        if !p.iter().all(|v| v.is_finite()) {
-            return Err(ReconError::NonFinite { what: "feature points from landmarks", index: 0 });
-        }
+        let Some(p) = source_point(source, landmarks, irises)? else { continue };
         *slot = Some(to_face.apply(&p));
     }
     Ok(out)
