@@ -19,10 +19,16 @@
 //!   behind the jaw angles, a quarter weight at the mouth corners) about a horizontal axis through the
 //!   nose base height and the depth of the jaw angles 2.13/2.14, linearised so that 2.1 moves down
 //!   by exactly value × MNS; thrust_jaw (14) and shift_jaw (15) translate the same region.
+//! - optionally ([`FapEngine::exact_feature_points`]) every field is **pinned** at the feature points
+//!   a 68-landmark tracker sees ([`pin`]), so one FAP moves its own point and no other observed
+//!   point (beyond the jaw's share, [`fba::fap::jaw_carry`]): what `recon` extracts from a deformed
+//!   face is then exactly what made it.
 //! - high-level FAPs 1 and 2 are expanded to low-level vectors ([`crate::highlevel`]) and added.
 //!
 //! Values outside the standard's range are clamped (and reported), non-finite values are ignored
 //! (and reported), so a frame never produces NaN or a torn mesh.
+
+mod pin;
 
 use crate::highlevel;
 use crate::mesh::{cross, norm, sub, FaceMesh};
@@ -149,8 +155,22 @@ enum Mask {
 }
 
 impl FapEngine {
-    /// Build the basis for a model (≈ milliseconds for the 468-vertex face).
+    /// Build the basis for a model (≈ milliseconds for the 468-vertex face): smooth, overlapping
+    /// raised-cosine zones, the player's default.
     pub fn new(model: &FaceModel) -> FapEngine {
+        Self::build(model, false)
+    }
+
+    /// The basis [pinned](pin) at the feature points a 68-landmark tracker sees: one FAP moves its
+    /// own point by exactly `direction × FAPU` and no other observed point (beyond the jaw's share),
+    /// so `recon`'s extractor reads back exactly the FAPs that deformed the face. The price is
+    /// local dents in the lips where neighbouring zones are cancelled, so the player keeps
+    /// [`FapEngine::new`]; the closed-loop `selftest` renders its ground truth with this one.
+    pub fn exact_feature_points(model: &FaceModel) -> FapEngine {
+        Self::build(model, true)
+    }
+
+    fn build(model: &FaceModel, pinned: bool) -> FapEngine {
         let mesh = &model.mesh;
         let n = model.skin_vertices;
         let pts: BTreeMap<FeaturePoint, [f32; 3]> = model.points();
@@ -423,6 +443,33 @@ impl FapEngine {
             if let Some(m) = unit_motion(fap) {
                 basis[fap as usize] = Some(to_field(&jaw_w, m));
             }
+        }
+
+        // --- agreement with the extractor at the observed feature points
+        let blend = |f: FeaturePoint| -> Vec<(u32, f32)> {
+            model.binding.points.get(&f).map(|bp| bp.weights(mesh)).unwrap_or_default()
+        };
+        let side = |f: FeaturePoint, v: usize| -> bool {
+            match (f.group, f.index) {
+                (2, 2) | (2, 6) | (2, 7) | (8, 1) | (8, 5) | (8, 6) => mask_ok(Mask::UpperLip, v),
+                (2, 1) | (2, 3) | (2, 8) | (2, 9) | (8, 2) | (8, 7) | (8, 8) => mask_ok(Mask::LowerLip, v),
+                (3, 1) => mask_ok(Mask::UpperLid(true), v),
+                (3, 2) => mask_ok(Mask::UpperLid(false), v),
+                (3, 3) => mask_ok(Mask::LowerLid(true), v),
+                (3, 4) => mask_ok(Mask::LowerLid(false), v),
+                _ => true,
+            }
+        };
+        let ctx = pin::PinContext {
+            skin: n,
+            vertex_count: mesh.positions.len(),
+            dist: &dist_of,
+            blend: &blend,
+            side: &side,
+            unit_motion: &unit_motion,
+        };
+        if pinned {
+            pin::pin(&ctx, &mut basis);
         }
 
         let head_pivot = pts.get(&fp(7, 1)).copied().unwrap_or(pivot);

@@ -197,10 +197,39 @@ impl FaceModel {
         }
         if !has_mouth_opening(&m) {
             m.cut_mouth();
+            // the inner-lip points moved to the lips' edges: MNS0 and MW0 follow them
+            m.fapu = m.binding.fapu(&m.mesh)?;
         }
         m.add_mouth_cavity();
         m.mesh.validate()?;
         Ok(m)
+    }
+
+    /// Where 68 iBUG landmarks (model frame) lie on this model's surface, each snapped to the
+    /// closest surface point, except the inner-lip landmarks 60–67, which take their feature points'
+    /// binding (on a closed mouth those sit on the right lip's edge, see `cut_mouth`).
+    pub fn snap_landmarks68(&self, landmarks: &[[f32; 3]]) -> Vec<BoundPoint> {
+        const INNER_LIP: [(usize, FeaturePoint); 8] = [
+            (60, fp(2, 5)),
+            (61, fp(2, 7)),
+            (62, fp(2, 2)),
+            (63, fp(2, 6)),
+            (64, fp(2, 4)),
+            (65, fp(2, 8)),
+            (66, fp(2, 3)),
+            (67, fp(2, 9)),
+        ];
+        landmarks
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                INNER_LIP
+                    .iter()
+                    .find(|(k, _)| *k == i)
+                    .and_then(|(_, f)| self.binding.points.get(f).cloned())
+                    .unwrap_or_else(|| crate::binding::snap(&self.mesh, *p))
+            })
+            .collect()
     }
 
     /// Neutral positions of the bound feature points.
@@ -294,6 +323,34 @@ impl FaceModel {
                 !(straddles && inside)
             })
             .collect();
+        // On a closed mouth the inner-lip points of both lips sit on the contact line, often on the
+        // same vertices; after the cut each takes the nearest vertex of its own lip's edge, so
+        // that the upper and lower inner lip can move apart.
+        let mut edge: [Vec<u32>; 2] = [vec![], vec![]]; // [upper, lower]
+        for (t, kept) in self.mesh.triangles.iter().zip(&keep) {
+            if !kept {
+                for &v in t {
+                    let q = p[v as usize];
+                    edge[usize::from(q[1] <= line_y(q[0]))].push(v);
+                }
+            }
+        }
+        for (side, points) in [(0usize, [fp(2, 2), fp(2, 6), fp(2, 7)]), (1, [fp(2, 3), fp(2, 8), fp(2, 9)])]
+        {
+            if edge[side].is_empty() {
+                continue;
+            }
+            for f in points {
+                let Some(at) = pos.get(&f) else { continue };
+                let nearest = edge[side]
+                    .iter()
+                    .copied()
+                    .min_by(|&a, &b| norm(sub(p[a as usize], *at)).total_cmp(&norm(sub(p[b as usize], *at))));
+                if let Some(vertex) = nearest {
+                    self.binding.points.insert(f, BoundPoint::Vertex { vertex });
+                }
+            }
+        }
         let mut k = keep.iter();
         self.mesh.triangles.retain(|_| *k.next().unwrap_or(&true));
         if let Some(uvt) = &mut self.mesh.uv_triangles {

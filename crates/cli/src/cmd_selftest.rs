@@ -239,7 +239,10 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
         None => tmp.path().to_path_buf(),
     };
     let data = data_dir(&a.data);
-    let (model, engine) = load_model("james", &data)?;
+    let (model, _) = load_model("james", &data)?;
+    // ground truth from the engine whose feature points move exactly as the FAPs say, so that the
+    // loop measures tracking and recovery, not the player's overlapping zones
+    let engine = animate::FapEngine::exact_feature_points(&model);
     let truth = performance(a);
     fba::fapfile::write(&dir.join("truth.fap"), &truth, fba::fapfile::Dialect::Mpeg4).map_err(user)?;
 
@@ -403,7 +406,8 @@ fn render_video(
 fn scan_landmarks(data: &Path, model: &animate::FaceModel) -> anyhow::Result<Vec<animate::BoundPoint>> {
     let lms = animate::models::read_menpo_ljson68(&data.join("models3d/menpo3d-james/james.ljson"))?;
     let t = animate::models::frontalise(&lms);
-    Ok(lms.iter().map(|p| animate::binding::snap(&model.mesh, t.apply(*p))).collect())
+    let lms: Vec<[f32; 3]> = lms.iter().map(|p| t.apply(*p)).collect();
+    Ok(model.snap_landmarks68(&lms))
 }
 
 fn print_report(r: &SelftestReport) {

@@ -258,9 +258,10 @@ fn selftest_end_to_end_accuracy_does_not_regress() {
     assert!(exact["overall_relative"].as_f64().unwrap() < SELFTEST_CAMERA_EXACT_REL, "{exact}");
 }
 
-// Measured 2026-12-15 with these settings (90 frames, 400 px, seed 7): camera path mean err/true 1.39
-// (head 0.17), learned path 0.56; with exact landmarks, camera 0.55 (head 0.02, brows 0.18). See the README's closed-loop table for the per-group figures.
+// Measured 2026-12-15 with these settings (90 frames, 400 px, seed 7), after the FAP engine was pinned
+// to the extractor's feature points: camera path mean err/true 1.28 (head 0.18), learned path 0.57;
+// with exact landmarks, camera 0.34 (head 0.02, brows 0.19; it was 0.55 before the pinning). See the README's closed-loop table for the per-group figures.
 const SELFTEST_CAMERA_HEAD_REL: f64 = 0.4;
-const SELFTEST_CAMERA_REL: f64 = 1.7;
+const SELFTEST_CAMERA_REL: f64 = 1.55;
 const SELFTEST_LEARNED_REL: f64 = 0.8;
-const SELFTEST_CAMERA_EXACT_REL: f64 = 0.75;
+const SELFTEST_CAMERA_EXACT_REL: f64 = 0.45;

@@ -220,6 +220,22 @@ pub fn paper_faps() -> impl Iterator<Item = &'static FapDef> {
     FAPS.iter().filter(|f| matches!(f.group, 2..=5 | 7 | 8) && !matches!(f.motion, Motion::Dilate))
 }
 
+/// How much of the jaw's motion (FAPs 3, 14, 15, measured at the chin 2.1) a feature point carries
+/// before its own FAPs act: the lower-lip points ride on the jaw (1), the mouth corners a quarter
+/// of it, everything else nothing.
+///
+/// The standard says the lower-lip FAPs move the lower lip but leaves the jaw's share to the
+/// decoder. `recon` (the encoder: a lower-lip FAP is its point's displacement minus the carried
+/// jaw displacement) and `animate` (the decoder) both use this table, so a face deformed by one
+/// FAP reads back as that FAP alone.
+pub fn jaw_carry(point: FeaturePoint) -> f32 {
+    match (point.group, point.index) {
+        (2, 3) | (2, 8) | (2, 9) | (8, 2) | (8, 7) | (8, 8) => 1.0,
+        (2, 4) | (2, 5) | (8, 3) | (8, 4) => 0.25,
+        _ => 0.0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -33,7 +33,9 @@
 //! divided by the FAP's unit ([`fba::Fapu`] from the neutral frame), is the FAP value. Two modelling
 //! choices, shared with [`synthesize`] so that extraction inverts it exactly:
 //! - the jaw carries the lower lip: the lower-lip points (2.3, 2.8, 2.9, 8.2, 8.7, 8.8) are measured
-//!   relative to the chin 2.1, whose displacement gives open_jaw (3), thrust_jaw (14), shift_jaw (15);
+//!   relative to the chin 2.1, whose displacement gives open_jaw (3), thrust_jaw (14), shift_jaw (15),
+//!   and the mouth corners relative to a quarter of it ([`fba::fap::jaw_carry`], the table `animate`'s
+//!   FAP engine uses too);
 //! - eyeball yaw/pitch (23–26) come from the pupil's displacement relative to the eye, on an eyeball
 //!   of radius 0.19 × ES0 (≈ 12 mm for a 63 mm eye separation): yaw = asin(dx / r), pitch = asin(−dy / r).
 //!
@@ -128,9 +130,6 @@ pub const RIGID_POINTS: [(FeaturePoint, f64); 9] = [
 
 /// FAPs of the paper's 51 that these landmarks cannot measure.
 pub const UNOBSERVABLE_FAPS: [u8; 7] = [18, 27, 28, 39, 40, 41, 42];
-
-/// Lower-lip feature points, carried by the jaw.
-const LOWER_LIP: [FeaturePoint; 6] = [fp(2, 3), fp(2, 8), fp(2, 9), fp(8, 2), fp(8, 7), fp(8, 8)];
 
 /// Eyeball radius as a fraction of ES0.
 pub const EYEBALL_RADIUS_PER_ES0: f64 = 0.19;
@@ -246,10 +245,11 @@ struct FapTerm {
 
 #[derive(Clone, Copy, Debug)]
 enum TermKind {
-    /// Displacement along the FAP direction; lower-lip points relative to the chin.
+    /// Displacement along the FAP direction, less the share of the chin's displacement that the
+    /// point carries ([`fba::fap::jaw_carry`]).
     Translate {
         direction: Vector3<f64>,
-        lower_lip: bool,
+        jaw_carry: f64,
         unidirectional: bool,
     },
     EyeballYaw,
@@ -270,7 +270,11 @@ fn fap_terms() -> &'static [FapTerm] {
             let kind = if let Some(dir) = def.direction() {
                 TermKind::Translate {
                     direction: Vector3::new(dir[0] as f64, dir[1] as f64, dir[2] as f64),
-                    lower_lip: LOWER_LIP.contains(&IBUG_TO_FDP[slot].0),
+                    jaw_carry: if n == 3 || n == 14 || n == 15 {
+                        0.0
+                    } else {
+                        fba::fap::jaw_carry(IBUG_TO_FDP[slot].0) as f64
+                    },
                     unidirectional: def.bidirectional == Some(false),
                 }
             } else if def.rotation_axis().is_some() {
@@ -447,10 +451,10 @@ fn faps_of_aligned(neutral: &NeutralFace, aligned: &Slots, fit: &SimilarityFit) 
         let Some(d) = disp(term.slot) else { continue };
         let unit = neutral.fapu.get(term.unit) as f64;
         let value = match term.kind {
-            TermKind::Translate { direction, lower_lip, unidirectional } => {
-                let d = if lower_lip {
+            TermKind::Translate { direction, jaw_carry, unidirectional } => {
+                let d = if jaw_carry > 0.0 {
                     let Some(j) = jaw else { continue };
-                    d - j
+                    d - j * jaw_carry
                 } else {
                     d
                 };
@@ -503,9 +507,10 @@ pub fn synthesize(neutral: &NeutralFace, frame: &FapFrame) -> FeaturePoints3d {
             }
         }
     }
-    for point in LOWER_LIP {
-        if let Some(p) = out.get_mut(&point) {
-            *p += jaw;
+    for (point, p) in out.iter_mut() {
+        let carry = fba::fap::jaw_carry(*point) as f64;
+        if carry > 0.0 {
+            *p += jaw * carry;
         }
     }
     out
