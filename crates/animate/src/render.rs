@@ -8,12 +8,22 @@
 //! samples per pixel (the rotated grid for 2 × 2) record which triangle is seen there (a visibility
 //! buffer); the resolve then shades each triangle seen in a pixel once — at the pixel centre, or at
 //! the mean of its samples on an edge pixel — and box-filters over the samples. That gives the
-//! edges of full supersampling while shading about once per pixel whatever the overdraw. The
-//! image is drawn in 64 × 64 tiles whose sample buffers stay in the cache; edge functions are
-//! evaluated directly at each sample (no incremental stepping), so no value depends on the tiling. Single-threaded and free of data races or
-//! hashing, so the output is bit-for-bit deterministic for the same input.
+//! edges of full supersampling while shading about once per pixel whatever the overdraw.
+//!
+//! How it is fast (issue 5: ≥ 200 fps at 512² on one core): the image is drawn in 32 × 32 tiles
+//! whose sample buffers stay in the cache; triangles are scan-converted (per sample row, the span
+//! between the edges, computed from each edge's end points so that neighbours agree bit for bit
+//! and no sample is lost or drawn twice), the four samples of a pixel in one SSE2 register on
+//! x86-64; 1/w and every attribute × 1/w are planes over the screen, so a pixel costs one
+//! reciprocal (perspective-correct shading); runs of pixels that see a single triangle are
+//! shaded four at a time. No value depends on the tiling, and the code is single-threaded and
+//! free of hashing, so the output is bit-for-bit deterministic for the same input. The renderer
+//! it replaced is kept in `render/reference.rs` as the test reference and bench baseline.
 
 use crate::mesh::{cross, dot, normalize, sub, FaceMesh};
+
+#[cfg(test)]
+mod reference;
 
 /// A pinhole camera looking from `eye` at `target`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,25 +95,27 @@ impl Frame {
     }
 }
 
-/// Side of the square screen tiles the rasteriser works in, in pixels: a tile's sample buffers
-/// (64² pixels × up to 16 samples × 8 bytes) stay in the cache while its triangles are drawn.
-const TILE: usize = 64;
+/// Side of the square screen tiles the rasteriser works in, in pixels: a tile's sample planes
+/// (32² pixels × 4 samples × 8 bytes = 32 KiB at 2 × 2) stay in the L1/L2 cache while its
+/// triangles are drawn.
+const TILE: usize = 32;
+const TILE_AREA: usize = TILE * TILE;
 
 /// Per-triangle set-up, shared by every tile the triangle touches.
 struct TriSetup {
-    /// Barycentric edge functions λₖ(x, y) = a x + b y + c (pixel units, normalised by the area).
-    edge: [[f32; 3]; 3],
-    /// 1/w of the three vertices.
-    ws: [f32; 3],
+    /// Screen vertices (x, y in pixels) sorted by y, then x: the scan-conversion order.
+    v: [[f32; 2]; 3],
+    /// dx/dy of the edges v0→v2 (the long one), v0→v1 and v1→v2.
+    slope: [f32; 3],
+    /// The plane of 1/w over the screen: 1/w = z[0] x + z[1] y + z[2].
+    z: [f32; 3],
+    /// Planes of attribute × 1/w (same form as `z`): lit r, g, b for colour shading; u, v,
+    /// shade, specular for texture shading. Attribute = plane / (1/w): perspective-correct with
+    /// one reciprocal per pixel.
+    attr: [[f32; 3]; 4],
+    textured: bool,
     /// Inclusive pixel bounding box, clipped to the image.
     bbox: [usize; 4],
-    /// Lit colour per vertex (untextured), or texture coordinates and (shade, specular) per vertex.
-    shading: Shading,
-}
-
-enum Shading {
-    Colour([[f32; 3]; 3]),
-    Texture { uv: [[f32; 2]; 3], lit: [[f32; 2]; 3] },
 }
 
 /// A renderer with reusable buffers.
@@ -114,7 +126,8 @@ pub struct Renderer {
     lit: Vec<[f32; 2]>,    // Gouraud shade factor and specular term
     tris: Vec<TriSetup>,
     bins: Vec<Vec<u32>>,
-    // one tile's samples: 1/w and the triangle seen (index into `tris`, NONE = background)
+    // one tile's samples, one plane of TILE² per sample: 1/w and the triangle seen there
+    // (index into `tris`, NONE = background)
     depth: Vec<f32>,
     ids: Vec<u32>,
 }
@@ -158,9 +171,7 @@ impl Renderer {
         let o = self.options;
         let (w, h) = (o.width as usize, o.height as usize);
         self.setup(mesh, positions, camera);
-        let s = o.supersample as usize;
-        let offsets = sample_offsets(s);
-        let n = offsets.len();
+        let offsets = sample_offsets(o.supersample as usize);
         let mut rgb = vec![0u8; w * h * 3];
         let (tiles_x, tiles_y) = (w.div_ceil(TILE), h.div_ceil(TILE));
         let mut bins = std::mem::take(&mut self.bins);
@@ -174,81 +185,15 @@ impl Renderer {
                 }
             }
         }
-        for ty in 0..tiles_y {
-            for tx in 0..tiles_x {
-                let bin = &bins[ty * tiles_x + tx];
-                let (x0, y0) = (tx * TILE, ty * TILE);
-                let (tw, th) = (TILE.min(w - x0), TILE.min(h - y0));
-                if bin.is_empty() {
-                    for y in y0..y0 + th {
-                        for px in rgb[(y * w + x0) * 3..(y * w + x0 + tw) * 3].chunks_exact_mut(3) {
-                            px.copy_from_slice(&o.background);
-                        }
-                    }
-                    continue;
-                }
-                self.depth.clear();
-                self.depth.resize(TILE * TILE * n, 0.0); // stores 1/w: 0 = infinitely far
-                self.ids.clear();
-                self.ids.resize(TILE * TILE * n, NONE);
-                let tile = [x0, y0, tw, th];
-                for &t in bin {
-                    let tri = &self.tris[t as usize];
-                    let (d, ids) = (&mut self.depth[..], &mut self.ids[..]);
-                    match n {
-                        1 => rasterise::<1>(tri, t, tile, &offsets, d, ids),
-                        4 => rasterise::<4>(tri, t, tile, &offsets, d, ids),
-                        9 => rasterise::<9>(tri, t, tile, &offsets, d, ids),
-                        _ => rasterise::<16>(tri, t, tile, &offsets, d, ids),
-                    }
-                }
-                // resolve: shade each triangle seen in a pixel once, box-filter over the samples
-                for y in 0..th {
-                    let py = (y0 + y) as f32 + 0.5;
-                    let out = &mut rgb[((y0 + y) * w + x0) * 3..((y0 + y) * w + x0 + tw) * 3];
-                    let id_row = &self.ids[y * TILE * n..(y * TILE + tw) * n];
-                    for (x, (out, ids)) in out.chunks_exact_mut(3).zip(id_row.chunks_exact(n)).enumerate() {
-                        let px = (x0 + x) as f32 + 0.5;
-                        let first = ids[0];
-                        if ids.iter().all(|&i| i == first) {
-                            if first == NONE {
-                                out.copy_from_slice(&o.background);
-                            } else {
-                                let c = shade(&self.tris[first as usize], mesh, px, py);
-                                out.copy_from_slice(&c.map(quantise));
-                            }
-                            continue;
-                        }
-                        // An edge pixel: each triangle shaded at the mean of its samples (inside it).
-                        let mut acc = [0.0f32; 3];
-                        let mut done = 0u32; // samples accounted for
-                        for j in 0..n {
-                            if done & (1 << j) != 0 {
-                                continue;
-                            }
-                            let id = ids[j];
-                            let (mut sx, mut sy, mut m) = (0.0f32, 0.0f32, 0.0f32);
-                            for (i, o) in offsets.iter().enumerate().skip(j) {
-                                if ids[i] == id {
-                                    done |= 1 << i;
-                                    sx += o[0];
-                                    sy += o[1];
-                                    m += 1.0;
-                                }
-                            }
-                            let c = if id == NONE {
-                                o.background.map(|c| c as f32 / 255.0)
-                            } else {
-                                shade(&self.tris[id as usize], mesh, px + sx / m, py + sy / m)
-                            };
-                            for ch in 0..3 {
-                                acc[ch] += c[ch].clamp(0.0, 1.0) * m;
-                            }
-                        }
-                        let inv = 1.0 / n as f32;
-                        out.copy_from_slice(&acc.map(|c| quantise(c * inv)));
-                    }
-                }
+        let (tris, bn) = (&self.tris[..], &bins[..]);
+        let (depth, ids) = (&mut self.depth, &mut self.ids);
+        let bg = o.background;
+        match offsets.len() {
+            1 => draw_tiles::<1>(tris, bn, mesh, &offsets, depth, ids, bg, &mut rgb, [w, h], rasterise::<1>),
+            4 => draw_tiles::<4>(tris, bn, mesh, &offsets, depth, ids, bg, &mut rgb, [w, h], rasterise_4()),
+            9 => draw_tiles::<9>(tris, bn, mesh, &offsets, depth, ids, bg, &mut rgb, [w, h], rasterise::<9>),
+            _ => {
+                draw_tiles::<16>(tris, bn, mesh, &offsets, depth, ids, bg, &mut rgb, [w, h], rasterise::<16>)
             }
         }
         self.bins = bins;
@@ -306,9 +251,17 @@ impl Renderer {
             if !(minx <= maxx && miny <= maxy) {
                 continue;
             }
+            // Barycentric edge functions λₖ = a x + b y + c, normalised by the area.
             let inv_area = 1.0 / area;
             let edge = |p: [f32; 4], q: [f32; 4]| {
                 [(p[1] - q[1]) * inv_area, (q[0] - p[0]) * inv_area, (p[0] * q[1] - p[1] * q[0]) * inv_area]
+            };
+            let e = [edge(b, c), edge(c, a), edge(a, b)];
+            let ws = [a[2], b[2], c[2]];
+            // The plane Σₖ λₖ wsₖ vₖ of per-vertex values v (times 1/w).
+            let plane = |v: [f32; 3]| {
+                let q = [v[0] * ws[0], v[1] * ws[1], v[2] * ws[2]];
+                [0, 1, 2].map(|m| q[0] * e[0][m] + q[1] * e[1][m] + q[2] * e[2][m])
             };
             let lv = [self.lit[i0], self.lit[i1], self.lit[i2]];
             let uv = mesh
@@ -317,139 +270,433 @@ impl Renderer {
                 .filter(|_| textured)
                 .map(|uvt| uvt[t])
                 .filter(|k| !(k[0] == k[1] && k[1] == k[2] && mesh.colors.is_some()));
-            let shading = match uv {
-                Some(k) => Shading::Texture { uv: k.map(|k| mesh.uvs[k as usize]), lit: lv },
+            let attr = match uv {
+                Some(k) => {
+                    let uvs = k.map(|k| mesh.uvs[k as usize]);
+                    [
+                        plane([uvs[0][0], uvs[1][0], uvs[2][0]]),
+                        plane([uvs[0][1], uvs[1][1], uvs[2][1]]),
+                        plane([lv[0][0], lv[1][0], lv[2][0]]),
+                        plane([lv[0][1], lv[1][1], lv[2][1]]),
+                    ]
+                }
                 None => {
                     let alb = |i: usize| match &mesh.colors {
                         Some(cs) => cs[i],
                         None => o.base_color,
                     };
-                    let mk = |i: usize, l: [f32; 2]| {
+                    let lit = [(i0, lv[0]), (i1, lv[1]), (i2, lv[2])].map(|(i, l)| {
                         let al = alb(i);
                         [al[0] * l[0] + l[1], al[1] * l[0] + l[1], al[2] * l[0] + l[1]]
-                    };
-                    Shading::Colour([mk(i0, lv[0]), mk(i1, lv[1]), mk(i2, lv[2])])
+                    });
+                    [
+                        plane([lit[0][0], lit[1][0], lit[2][0]]),
+                        plane([lit[0][1], lit[1][1], lit[2][1]]),
+                        plane([lit[0][2], lit[1][2], lit[2][2]]),
+                        [0.0; 3],
+                    ]
                 }
             };
+            let mut v = [[a[0], a[1]], [b[0], b[1]], [c[0], c[1]]];
+            v.sort_by(|p, q| p[1].total_cmp(&q[1]).then(p[0].total_cmp(&q[0])));
+            // Each edge's slope from its upper to its lower end, so the two triangles sharing an
+            // edge compute bit-identical crossings and no sample is lost or drawn twice.
+            let slope = |p: [f32; 2], q: [f32; 2]| (q[0] - p[0]) / (q[1] - p[1]);
             self.tris.push(TriSetup {
-                edge: [edge(b, c), edge(c, a), edge(a, b)],
-                ws: [a[2], b[2], c[2]],
+                v,
+                slope: [slope(v[0], v[2]), slope(v[0], v[1]), slope(v[1], v[2])],
+                z: plane([1.0; 3]),
+                attr,
+                textured: uv.is_some(),
                 bbox: [minx as usize, maxx as usize, miny as usize, maxy as usize],
-                shading,
             });
         }
     }
 }
 
-/// 0..1 → 0..255, rounded; out-of-range values saturate (as float → integer casts do).
+/// The visibility pass of one triangle over one tile ([`rasterise`]).
+type Rasterise<const N: usize> =
+    fn(&TriSetup, u32, [usize; 4], &Offsets<N>, &mut [[f32; N]], &mut [[u32; N]]);
+
+/// The fastest visibility pass for 2 × 2 samples on this CPU.
+fn rasterise_4() -> Rasterise<4> {
+    #[cfg(target_arch = "x86_64")]
+    return rasterise_x4;
+    #[cfg(not(target_arch = "x86_64"))]
+    return rasterise::<4>;
+}
+
+/// Rasterise and resolve every tile, with `N` samples per pixel.
+#[allow(clippy::too_many_arguments)]
+fn draw_tiles<const N: usize>(
+    tris: &[TriSetup],
+    bins: &[Vec<u32>],
+    mesh: &FaceMesh,
+    offsets: &[[f32; 2]],
+    depth: &mut Vec<f32>,
+    ids: &mut Vec<u32>,
+    background: [u8; 3],
+    rgb: &mut [u8],
+    [w, h]: [usize; 2],
+    raster: Rasterise<N>,
+) {
+    let split = Offsets::<N>::new(offsets);
+    depth.resize(TILE_AREA * N, 0.0);
+    ids.resize(TILE_AREA * N, NONE);
+    let (depth, ids) = (depth.as_chunks_mut::<N>().0, ids.as_chunks_mut::<N>().0);
+    let tiles_x = w.div_ceil(TILE);
+    for (b, bin) in bins.iter().enumerate() {
+        let (x0, y0) = ((b % tiles_x) * TILE, (b / tiles_x) * TILE);
+        let tile = [x0, y0, TILE.min(w - x0), TILE.min(h - y0)];
+        if bin.is_empty() {
+            fill_background(rgb, w, tile, background);
+            continue;
+        }
+        depth.fill([0.0; N]); // stores 1/w: 0 = infinitely far
+        ids.fill([NONE; N]);
+        for &t in bin {
+            raster(&tris[t as usize], t, tile, &split, depth, ids);
+        }
+        resolve::<N>(tris, mesh, ids, tile, offsets, background, rgb, w);
+    }
+}
+
+fn fill_background(rgb: &mut [u8], w: usize, tile: [usize; 4], background: [u8; 3]) {
+    let [x0, y0, tw, th] = tile;
+    for y in y0..y0 + th {
+        for px in rgb[(y * w + x0) * 3..(y * w + x0 + tw) * 3].chunks_exact_mut(3) {
+            px.copy_from_slice(&background);
+        }
+    }
+}
+
+/// 0..1 → 0..255, rounded; out-of-range values saturate and NaN becomes 0 (as a float → u8 cast
+/// would, but without its slower saturation sequence).
 #[inline]
 fn quantise(c: f32) -> u8 {
-    (c * 255.0 + 0.5) as u8
+    let v = (c * 255.0 + 0.5).max(0.0).min(255.0); // `max` returns 0 for NaN
+                                                   // SAFETY: v is finite and in 0..=255, so the conversion is exact truncation.
+    unsafe { v.to_int_unchecked::<i32>() as u8 }
 }
 
 /// The colour (linear 0..1, unclamped) of a triangle at pixel position (`px`, `py`).
 #[inline]
 fn shade(tri: &TriSetup, mesh: &FaceMesh, px: f32, py: f32) -> [f32; 3] {
-    let e = tri.edge.map(|[a, b, c]| a * px + b * py + c);
-    // perspective-correct barycentrics
-    let q = [e[0] * tri.ws[0], e[1] * tri.ws[1], e[2] * tri.ws[2]];
-    let k = 1.0 / (q[0] + q[1] + q[2]);
-    let p = q.map(|v| v * k);
-    let mix = |v: [f32; 3]| p[0] * v[0] + p[1] * v[1] + p[2] * v[2];
-    match &tri.shading {
-        Shading::Colour(c) => [
-            mix([c[0][0], c[1][0], c[2][0]]),
-            mix([c[0][1], c[1][1], c[2][1]]),
-            mix([c[0][2], c[1][2], c[2][2]]),
-        ],
-        Shading::Texture { uv, lit } => {
-            let al = match &mesh.texture {
-                Some(tx) => {
-                    tx.sample(mix([uv[0][0], uv[1][0], uv[2][0]]), mix([uv[0][1], uv[1][1], uv[2][1]]))
-                }
-                None => [1.0; 3],
-            };
-            let shade = mix([lit[0][0], lit[1][0], lit[2][0]]);
-            let spec = mix([lit[0][1], lit[1][1], lit[2][1]]);
-            [al[0] * shade + spec, al[1] * shade + spec, al[2] * shade + spec]
-        }
+    let eval = |p: &[f32; 3]| p[0] * px + p[1] * py + p[2];
+    let k = 1.0 / eval(&tri.z);
+    let a = &tri.attr;
+    if tri.textured {
+        let al = match &mesh.texture {
+            Some(tx) => tx.sample(eval(&a[0]) * k, eval(&a[1]) * k),
+            None => [1.0; 3],
+        };
+        let (shade, spec) = (eval(&a[2]) * k, eval(&a[3]) * k);
+        [al[0] * shade + spec, al[1] * shade + spec, al[2] * shade + spec]
+    } else {
+        [eval(&a[0]) * k, eval(&a[1]) * k, eval(&a[2]) * k]
     }
-}
-
-/// The columns of row `py` (pixel-centre y) inside `[lo, hi]` where all edge functions can reach
-/// `-margin` or more (a conservative span: the per-sample tests stay exact).
-#[inline]
-fn row_span(tri: &TriSetup, py: f32, lo: usize, hi: usize, margin: f32) -> Option<(usize, usize)> {
-    let (mut xa, mut xb) = (lo as f32, hi as f32);
-    for [ea, eb, ec] in tri.edge {
-        let rest = eb * py + ec + margin;
-        // λ = ea (x + ½) + rest ≥ 0 from x = −rest/ea − ½ (ea > 0) or up to it (ea < 0), widened
-        // by 0.01 px against rounding.
-        if ea > 1e-12 {
-            xa = xa.max(-rest / ea - 0.5 - 0.01);
-        } else if ea < -1e-12 {
-            xb = xb.min(-rest / ea - 0.5 + 0.01);
-        } else if rest < 0.0 {
-            return None;
-        }
-    }
-    // xa ≥ lo ≥ 0, so truncation is the floor; xb rounds up by at most one column.
-    (xa <= xb).then(|| (xa as usize, ((xb + 1.0) as usize).min(hi)))
 }
 
 /// Visibility pass of one triangle over one tile: at every sample the triangle covers and is
-/// nearest at so far, store its 1/w and its index `t`. Shading waits for the resolve, so each
-/// pixel is shaded once per triangle seen in it, whatever the overdraw.
+/// nearest at so far, store its 1/w and its index `t`. Scan conversion: on each pixel row, each
+/// sample row's span between the triangle's edges, sample centres on [left, right) (so that on
+/// an edge shared by two triangles each sample belongs to exactly one: both compute the crossing
+/// from the same end points), then a branch-free coverage and depth test of the N samples of
+/// each pixel of the row, N lanes at a time. Shading waits for the resolve, so each pixel is
+/// shaded once per triangle seen in it, whatever the overdraw.
+#[inline(never)]
 fn rasterise<const N: usize>(
     tri: &TriSetup,
     t: u32,
     tile: [usize; 4],
-    offsets: &[[f32; 2]],
-    depth: &mut [f32],
-    ids: &mut [u32],
+    offsets: &Offsets<N>,
+    depth: &mut [[f32; N]],
+    ids: &mut [[u32; N]],
 ) {
     let [x0, y0, tw, th] = tile;
-    let [bx0, bx1, by0, by1] = tri.bbox;
-    let (lo, hi) = (bx0.max(x0), bx1.min(x0 + tw - 1));
-    if lo > hi {
-        return;
-    }
-    // Each edge function and 1/w at each sample, relative to the pixel centre.
-    let mut off = [[0.0f32; N]; 4];
-    for (j, o) in offsets.iter().enumerate() {
-        for (row, e) in off.iter_mut().zip(&tri.edge) {
-            row[j] = e[0] * o[0] + e[1] * o[1];
+    let [v0, v1, v2] = tri.v;
+    let (xlo, xhi) = (x0 as f32, (x0 + tw) as f32);
+    let (ylo, yhi) = (y0 as f32, (y0 + th) as f32);
+    // per sample, the pixel rows whose sample row y + ½ + oy lies in [v0.y, v2.y)
+    let ya: [usize; N] = std::array::from_fn(|j| ceil_within(v0[1] - 0.5 - offsets.y[j], ylo, yhi));
+    let yb: [usize; N] = std::array::from_fn(|j| ceil_within(v2[1] - 0.5 - offsets.y[j], ylo, yhi));
+    let (ymin, ymax) = (ya.iter().copied().min().unwrap_or(0), yb.iter().copied().max().unwrap_or(0));
+    let [zx, zy, zc] = tri.z;
+    for y in ymin..ymax {
+        let mut xa = [xhi; N];
+        let mut xb = [xlo; N];
+        let mut zrow = [0.0f32; N];
+        for j in 0..N {
+            let ys = y as f32 + 0.5 + offsets.y[j];
+            zrow[j] = zx * (0.5 + offsets.x[j]) + zy * ys + zc;
+            if y < ya[j] || y >= yb[j] {
+                continue;
+            }
+            let long = v0[0] + (ys - v0[1]) * tri.slope[0];
+            let short = if ys < v1[1] {
+                v0[0] + (ys - v0[1]) * tri.slope[1]
+            } else {
+                v1[0] + (ys - v1[1]) * tri.slope[2]
+            };
+            let (l, r) = if long < short { (long, short) } else { (short, long) };
+            if l <= r {
+                // (not NaN, which a degenerate edge could give)
+                xa[j] = ceil_within(l - 0.5 - offsets.x[j], xlo, xhi) as f32;
+                xb[j] = ceil_within(r - 0.5 - offsets.x[j], xlo, xhi) as f32;
+            }
         }
-        off[3][j] = off[0][j] * tri.ws[0] + off[1][j] * tri.ws[1] + off[2][j] * tri.ws[2];
-    }
-    let [[a0, b0, c0], [a1, b1, c1], [a2, b2, c2]] = tri.edge;
-    // The farthest a sample lies from the centre in edge-function units, for the row span.
-    let reach = if N == 1 {
-        0.0
-    } else {
-        tri.edge.iter().map(|e| (e[0].abs() + e[1].abs()) * 0.5).fold(0.0, f32::max)
-    };
-    for y in by0.max(y0)..=by1.min(y0 + th - 1) {
-        let py = y as f32 + 0.5;
-        let Some((xa, xb)) = row_span(tri, py, lo, hi, reach) else { continue };
-        let row = (y - y0) * TILE;
-        for x in xa..=xb {
-            let px = x as f32 + 0.5;
-            let e = [a0 * px + b0 * py + c0, a1 * px + b1 * py + c1, a2 * px + b2 * py + c2];
-            let invw = e[0] * tri.ws[0] + e[1] * tri.ws[1] + e[2] * tri.ws[2];
-            let base = (row + x - x0) * N;
-            let d: &mut [f32; N] = (&mut depth[base..base + N]).try_into().expect("N samples");
-            let id: &mut [u32; N] = (&mut ids[base..base + N]).try_into().expect("N samples");
+        let xmin = xa.iter().copied().fold(xhi, f32::min) as usize;
+        let xmax = xb.iter().copied().fold(xlo, f32::max) as usize;
+        if xmin >= xmax {
+            continue;
+        }
+        let row = (y - y0) * TILE - x0;
+        let (d, id) = (&mut depth[row + xmin..row + xmax], &mut ids[row + xmin..row + xmax]);
+        for (k, (d, id)) in d.iter_mut().zip(id.iter_mut()).enumerate() {
+            let x = (xmin + k) as f32;
             for j in 0..N {
-                let z = invw + off[3][j];
-                let pass = (e[0] + off[0][j] >= 0.0)
-                    & (e[1] + off[1][j] >= 0.0)
-                    & (e[2] + off[2][j] >= 0.0)
-                    & (z > d[j]);
+                let z = zrow[j] + zx * x;
+                let pass = (x >= xa[j]) & (x < xb[j]) & (z > d[j]);
                 d[j] = if pass { z } else { d[j] };
                 id[j] = if pass { t } else { id[j] };
             }
         }
+    }
+}
+
+/// Sample offsets from the pixel centre, split by axis.
+struct Offsets<const N: usize> {
+    x: [f32; N],
+    y: [f32; N],
+}
+
+impl<const N: usize> Offsets<N> {
+    fn new(offsets: &[[f32; 2]]) -> Offsets<N> {
+        Offsets { x: std::array::from_fn(|j| offsets[j][0]), y: std::array::from_fn(|j| offsets[j][1]) }
+    }
+}
+
+/// ⌈`v`⌉ clamped to [`lo`, `hi`] (non-negative whole numbers), as an index; NaN gives `lo`.
+/// Clamping first makes the truncating cast a floor, so no libm call (SSE2 has no rounding
+/// instruction).
+#[inline(always)]
+fn ceil_within(v: f32, lo: f32, hi: f32) -> usize {
+    let c = if v > lo { v } else { lo };
+    let c = if c < hi { c } else { hi };
+    let i = c as i32;
+    (i + (c > i as f32) as i32) as usize
+}
+
+/// [`rasterise`] for 2 × 2 samples with the four samples of a pixel in the four lanes of an SSE2
+/// register (SSE2 is part of every x86-64 CPU). The same operations in the same order as the
+/// generic version, so the same buffers bit for bit (tested).
+#[cfg(target_arch = "x86_64")]
+fn rasterise_x4(
+    tri: &TriSetup,
+    t: u32,
+    tile: [usize; 4],
+    offsets: &Offsets<4>,
+    depth: &mut [[f32; 4]],
+    ids: &mut [[u32; 4]],
+) {
+    // SAFETY: SSE2 is in the x86-64 baseline, so every CPU this code runs on has it.
+    unsafe { rasterise_sse2(tri, t, tile, offsets, depth, ids) }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "sse2")]
+fn rasterise_sse2(
+    tri: &TriSetup,
+    t: u32,
+    tile: [usize; 4],
+    offsets: &Offsets<4>,
+    depth: &mut [[f32; 4]],
+    ids: &mut [[u32; 4]],
+) {
+    use std::arch::x86_64::*;
+    let [x0, y0, tw, th] = tile;
+    let [v0, v1, v2] = tri.v;
+    let (xlo, xhi) = (x0 as f32, (x0 + tw) as f32);
+    let (ylo, yhi) = (y0 as f32, (y0 + th) as f32);
+    let ya: [usize; 4] = std::array::from_fn(|j| ceil_within(v0[1] - 0.5 - offsets.y[j], ylo, yhi));
+    let yb: [usize; 4] = std::array::from_fn(|j| ceil_within(v2[1] - 0.5 - offsets.y[j], ylo, yhi));
+    let (ymin, ymax) = (ya.iter().copied().min().unwrap_or(0), yb.iter().copied().max().unwrap_or(0));
+    let v4 = |a: [f32; 4]| _mm_setr_ps(a[0], a[1], a[2], a[3]);
+    let splat = _mm_set1_ps;
+    let (yav, ybv) = (v4(ya.map(|v| v as f32)), v4(yb.map(|v| v as f32)));
+    let (ox, oy) = (v4(offsets.x), v4(offsets.y));
+    let [zx, zy, zc] = tri.z;
+    let zx_v = splat(zx);
+    // zx (½ + ox), the x part of each sample's 1/w at the pixel's left edge
+    let zox = _mm_mul_ps(zx_v, _mm_add_ps(splat(0.5), ox));
+    let (xlo_v, xhi_v) = (splat(xlo), splat(xhi));
+    let one = splat(1.0);
+    let ceil_within4 = |v: __m128| {
+        let c = _mm_min_ps(_mm_max_ps(v, xlo_v), xhi_v); // NaN → lo, as the scalar version
+        let f = _mm_cvtepi32_ps(_mm_cvttps_epi32(c));
+        _mm_add_ps(f, _mm_and_ps(_mm_cmpgt_ps(c, f), one))
+    };
+    let select = |m: __m128, a: __m128, b: __m128| _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b));
+    let tv = _mm_set1_epi32(t as i32);
+    for y in ymin..ymax {
+        let yf = splat(y as f32);
+        let ys = _mm_add_ps(_mm_add_ps(yf, splat(0.5)), oy);
+        let zrow = _mm_add_ps(_mm_add_ps(zox, _mm_mul_ps(splat(zy), ys)), splat(zc));
+        let long = _mm_add_ps(splat(v0[0]), _mm_mul_ps(_mm_sub_ps(ys, splat(v0[1])), splat(tri.slope[0])));
+        let upper = _mm_add_ps(splat(v0[0]), _mm_mul_ps(_mm_sub_ps(ys, splat(v0[1])), splat(tri.slope[1])));
+        let lower = _mm_add_ps(splat(v1[0]), _mm_mul_ps(_mm_sub_ps(ys, splat(v1[1])), splat(tri.slope[2])));
+        let short = select(_mm_cmplt_ps(ys, splat(v1[1])), upper, lower);
+        let lt = _mm_cmplt_ps(long, short);
+        let (l, r) = (select(lt, long, short), select(lt, short, long));
+        let valid = _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(yf, yav), _mm_cmplt_ps(yf, ybv)), _mm_cmple_ps(l, r));
+        let half = splat(0.5);
+        let xa = select(valid, ceil_within4(_mm_sub_ps(_mm_sub_ps(l, half), ox)), xhi_v);
+        let xb = select(valid, ceil_within4(_mm_sub_ps(_mm_sub_ps(r, half), ox)), xlo_v);
+        // horizontal min of xa and max of xb
+        let m = _mm_min_ps(xa, _mm_shuffle_ps::<0b01_00_11_10>(xa, xa));
+        let xmin = _mm_cvtss_f32(_mm_min_ps(m, _mm_shuffle_ps::<0b10_11_00_01>(m, m))) as usize;
+        let m = _mm_max_ps(xb, _mm_shuffle_ps::<0b01_00_11_10>(xb, xb));
+        let xmax = _mm_cvtss_f32(_mm_max_ps(m, _mm_shuffle_ps::<0b10_11_00_01>(m, m))) as usize;
+        if xmin >= xmax {
+            continue;
+        }
+        let row = (y - y0) * TILE - x0;
+        let (d, id) = (&mut depth[row + xmin..row + xmax], &mut ids[row + xmin..row + xmax]);
+        for (k, (d, id)) in d.iter_mut().zip(id.iter_mut()).enumerate() {
+            let x = splat((xmin + k) as f32);
+            let z = _mm_add_ps(zrow, _mm_mul_ps(zx_v, x));
+            // SAFETY: `d` and `id` are references to 4 contiguous f32 / u32 (16 bytes); the
+            // unaligned load and store instructions have no alignment requirement.
+            let (dv, iv) = unsafe { (_mm_loadu_ps(d.as_ptr()), _mm_loadu_si128(id.as_ptr().cast())) };
+            let pass = _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(x, xa), _mm_cmplt_ps(x, xb)), _mm_cmpgt_ps(z, dv));
+            let pi = _mm_castps_si128(pass);
+            let nd = select(pass, z, dv);
+            let ni = _mm_or_si128(_mm_and_si128(pi, tv), _mm_andnot_si128(pi, iv));
+            // SAFETY: as for the loads.
+            unsafe {
+                _mm_storeu_ps(d.as_mut_ptr(), nd);
+                _mm_storeu_si128(id.as_mut_ptr().cast(), ni);
+            }
+        }
+    }
+}
+
+/// Resolve one tile: each pixel whose samples all see one triangle is shaded once at its centre;
+/// an edge pixel shades each triangle seen at the mean of that triangle's samples, and the box
+/// filter weights each by its share of the samples.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn resolve<const N: usize>(
+    tris: &[TriSetup],
+    mesh: &FaceMesh,
+    ids: &[[u32; N]],
+    tile: [usize; 4],
+    offsets: &[[f32; 2]],
+    background: [u8; 3],
+    rgb: &mut [u8],
+    w: usize,
+) {
+    let [x0, y0, tw, th] = tile;
+    let bg = background.map(|c| c as f32 / 255.0);
+    for y in 0..th {
+        let py = (y0 + y) as f32 + 0.5;
+        let out = &mut rgb[((y0 + y) * w + x0) * 3..((y0 + y) * w + x0 + tw) * 3];
+        let row = &ids[y * TILE..y * TILE + tw];
+        let mut x = 0;
+        while x < tw {
+            let s = row[x];
+            let first = s[0];
+            if s.iter().all(|&i| i == first) {
+                // a run of pixels that all see one triangle (or none) only
+                let end = x + 1 + row[x + 1..].iter().take_while(|&&r| r == s).count();
+                let out = &mut out[x * 3..end * 3];
+                if first == NONE {
+                    out.chunks_exact_mut(3).for_each(|p| p.copy_from_slice(&background));
+                } else {
+                    shade_run(&tris[first as usize], mesh, (x0 + x) as f32 + 0.5, py, out);
+                }
+                x = end;
+                continue;
+            }
+            let out = &mut out[x * 3..x * 3 + 3];
+            let px = (x0 + x) as f32 + 0.5;
+            let mut acc = [0.0f32; 3];
+            let mut done = 0u32; // samples accounted for
+            for j in 0..N {
+                if done & (1 << j) != 0 {
+                    continue;
+                }
+                let id = s[j];
+                let (mut sx, mut sy, mut m) = (0.0f32, 0.0f32, 0.0f32);
+                for (i, o) in offsets.iter().enumerate().skip(j) {
+                    if s[i] == id {
+                        done |= 1 << i;
+                        sx += o[0];
+                        sy += o[1];
+                        m += 1.0;
+                    }
+                }
+                let c =
+                    if id == NONE { bg } else { shade(&tris[id as usize], mesh, px + sx / m, py + sy / m) };
+                for ch in 0..3 {
+                    acc[ch] += c[ch].clamp(0.0, 1.0) * m;
+                }
+            }
+            let inv = 1.0 / N as f32;
+            out.copy_from_slice(&acc.map(|c| quantise(c * inv)));
+            x += 1;
+        }
+    }
+}
+
+/// Shade the pixels `out` (RGB, left to right from pixel centre `px`) of row `py`, all inside
+/// triangle `tri`, quantised.
+#[inline]
+fn shade_run(tri: &TriSetup, mesh: &FaceMesh, px: f32, py: f32, out: &mut [u8]) {
+    #[cfg(target_arch = "x86_64")]
+    if !tri.textured {
+        // SAFETY: SSE2 is in the x86-64 baseline.
+        unsafe { shade_run_sse2(tri, px, py, out) };
+        return;
+    }
+    for (k, out) in out.chunks_exact_mut(3).enumerate() {
+        let c = shade(tri, mesh, px + k as f32, py);
+        out.copy_from_slice(&c.map(quantise));
+    }
+}
+
+/// [`shade_run`] of an untextured triangle four pixels at a time: the same operations as
+/// [`shade`] and [`quantise`] per lane, so the same bytes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "sse2")]
+fn shade_run_sse2(tri: &TriSetup, px: f32, py: f32, out: &mut [u8]) {
+    use std::arch::x86_64::*;
+    let splat = _mm_set1_ps;
+    // p[0] x + p[1] y + p[2] over four pixels, as `shade` evaluates it
+    let eval = |p: &[f32; 3], x: __m128| {
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(splat(p[0]), x), splat(p[1] * py)), splat(p[2]))
+    };
+    let q = |c: __m128| {
+        let v = _mm_add_ps(_mm_mul_ps(c, splat(255.0)), splat(0.5));
+        // max(v, 0) returns 0 for NaN, as `quantise` does
+        _mm_cvttps_epi32(_mm_min_ps(_mm_max_ps(v, _mm_setzero_ps()), splat(255.0)))
+    };
+    let n = out.len() / 3;
+    let mut k = 0;
+    while k < n {
+        let x = _mm_add_ps(splat(px), _mm_setr_ps(k as f32, (k + 1) as f32, (k + 2) as f32, (k + 3) as f32));
+        let inv = _mm_div_ps(splat(1.0), eval(&tri.z, x));
+        let mut c = [[0i32; 4]; 3];
+        for (ch, c) in c.iter_mut().enumerate() {
+            let v = q(_mm_mul_ps(eval(&tri.attr[ch], x), inv));
+            // SAFETY: `c` is 16 bytes; the unaligned store has no alignment requirement.
+            unsafe { _mm_storeu_si128(c.as_mut_ptr().cast(), v) };
+        }
+        for lane in 0..(n - k).min(4) {
+            let o = &mut out[(k + lane) * 3..(k + lane) * 3 + 3];
+            o.copy_from_slice(&[c[0][lane] as u8, c[1][lane] as u8, c[2][lane] as u8]);
+        }
+        k += 4;
     }
 }
 
@@ -535,5 +782,168 @@ mod tests {
         let bg = 40u8;
         let partial = f.rgb.chunks(3).filter(|p| p[0] > bg + 5 && p[0] + 5 < fg).count();
         assert!(partial > 10, "expected blended edge pixels, found {partial}");
+    }
+
+    fn data() -> &'static Path {
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
+    }
+
+    /// Per-channel differences between two frames: (largest, pixels differing by more than 2
+    /// levels in some channel, mean over all channels).
+    fn difference(a: &Frame, b: &Frame) -> (u8, usize, f64) {
+        assert_eq!((a.width, a.height), (b.width, b.height));
+        let mut big = 0;
+        let mut max = 0u8;
+        let mut sum = 0u64;
+        for (p, q) in a.rgb.chunks(3).zip(b.rgb.chunks(3)) {
+            let d = (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap();
+            max = max.max(d);
+            big += (d > 2) as usize;
+            sum += (0..3).map(|c| p[c].abs_diff(q[c]) as u64).sum::<u64>();
+        }
+        (max, big, sum as f64 / a.rgb.len() as f64)
+    }
+
+    #[test]
+    fn matches_the_reference_renderer_on_the_real_models() {
+        // The scan-converting renderer against the direct-evaluation one it replaced
+        // (`reference.rs`), on the default canonical face at the joy peak and the textured scan:
+        // the two differ only in floating-point rounding (samples lying on an edge, the last
+        // bits of shading), so nearly every pixel is equal and none is far off.
+        let (seq, _) =
+            fba::fapfile::read(&data().join("fap/xface/joy.fap"), fba::ReadOptions { lenient: true })
+                .unwrap();
+        let frame = crate::player::held_frames(&seq)[35].clone();
+        for (model, size) in [
+            (crate::FaceModel::canonical(data()).unwrap(), 512),
+            (crate::FaceModel::james(data()).unwrap(), 256),
+        ] {
+            let engine = crate::FapEngine::new(&model);
+            let mut pos = vec![];
+            engine.deform(&frame, &mut pos);
+            let cam = crate::player::face_camera(&model, 1.0);
+            for ss in [1, 2] {
+                let opts = RenderOptions { width: size, height: size, supersample: ss, ..Default::default() };
+                let new = Renderer::new(opts).render(&model.mesh, &pos, &cam);
+                let old = reference::Renderer::new(opts).render(&model.mesh, &pos, &cam);
+                let (max, big, mean) = difference(&new, &old);
+                let name = &model.mesh.name;
+                let pixels = (size * size) as usize;
+                let covered = old.rgb.chunks(3).filter(|p| p != &[40, 44, 52]).count();
+                assert!(covered > pixels / 5, "{name}: the face covers {covered} pixels");
+                assert!(mean < 0.05, "{name} ss{ss}: mean difference {mean:.4} levels");
+                assert!(big * 1000 <= pixels, "{name} ss{ss}: {big} pixels differ by > 2 levels");
+                // one flipped sample of four on a high-contrast edge moves a pixel by ≤ 1/4 of it
+                let limit = if ss == 1 { 255 } else { 64 };
+                assert!(max <= limit, "{name} ss{ss}: largest difference {max}");
+            }
+        }
+    }
+
+    #[test]
+    fn antialiased_edge_profile_follows_the_pixel_coverage() {
+        // A flat-lit quad with an edge at 17° to the vertical: away from the corners each pixel
+        // along the edge should take the background/foreground blend of the share of its area
+        // that the quad covers (ground truth: 64 × 64 point samples of the exact half-plane).
+        let (c, s) = (17f32.to_radians().cos(), 17f32.to_radians().sin());
+        let rot = |x: f32, y: f32| [c * x - s * y, s * x + c * y, 0.0];
+        let mut m = quad();
+        m.positions = vec![rot(-1.0, -1.0), rot(1.0, -1.0), rot(1.0, 1.0), rot(-1.0, 1.0)];
+        let size = 96u32;
+        let cam = Camera::frontal([-1.6, -1.6, 0.0], [1.6, 1.6, 0.0], 1.0);
+        let render = |ss| {
+            Renderer::new(RenderOptions { width: size, height: size, supersample: ss, ..Default::default() })
+                .render(&m, &m.positions, &cam)
+        };
+        let (aa, hard) = (render(2), render(1));
+        // the projection of the renderer's set-up, for the right edge's end points
+        let f = normalize(sub(cam.target, cam.eye));
+        let r = normalize(cross(f, cam.up));
+        let u = cross(r, f);
+        let focal = (size as f32 / 2.0) / (cam.fov_y_deg.to_radians() / 2.0).tan();
+        let project = |p: [f32; 3]| {
+            let d = sub(p, cam.eye);
+            let z = dot(d, f);
+            [size as f32 / 2.0 + focal * dot(d, r) / z, size as f32 / 2.0 - focal * dot(d, u) / z]
+        };
+        let (p, q) = (project(m.positions[1]), project(m.positions[2]));
+        // inside = left of the edge p → q in screen space (the quad's centre side)
+        let centre = project([0.0; 3]);
+        let side = |x: f32, y: f32| (q[0] - p[0]) * (y - p[1]) - (q[1] - p[1]) * (x - p[0]);
+        let inside_sign = side(centre[0], centre[1]).signum();
+        let coverage = |px: usize, py: usize| {
+            let mut n = 0;
+            for j in 0..64 {
+                for i in 0..64 {
+                    let (x, y) = (px as f32 + (i as f32 + 0.5) / 64.0, py as f32 + (j as f32 + 0.5) / 64.0);
+                    n += (side(x, y) * inside_sign > 0.0) as u32;
+                }
+            }
+            n as f32 / 4096.0
+        };
+        let at = |f: &Frame, x: usize, y: usize| f.rgb[(y * size as usize + x) * 3] as f32;
+        let fg = at(&aa, size as usize / 2, size as usize / 2);
+        let bg = 40.0;
+        let (mut n, mut err_sum, mut err_max, mut partial, mut hard_partial) = (0, 0.0f32, 0.0f32, 0, 0);
+        let (ylo, yhi) = (p[1].min(q[1]) as usize + 4, p[1].max(q[1]) as usize - 4);
+        for y in ylo..yhi {
+            for x in 0..size as usize {
+                let cov = coverage(x, y);
+                if cov <= 0.0 || cov >= 1.0 {
+                    continue;
+                }
+                let est = (at(&aa, x, y) - bg) / (fg - bg);
+                let e = (est - cov).abs();
+                err_sum += e;
+                err_max = err_max.max(e);
+                n += 1;
+                partial += (est > 0.05 && est < 0.95) as usize;
+                let h = (at(&hard, x, y) - bg) / (fg - bg);
+                hard_partial += (h > 0.05 && h < 0.95) as usize;
+            }
+        }
+        assert!(n > 50, "{n} edge pixels");
+        // 4 samples estimate a coverage to within ¼ at worst, much better on average
+        assert!(err_sum / (n as f32) < 0.1, "mean coverage error {}", err_sum / n as f32);
+        assert!(err_max <= 0.3, "largest coverage error {err_max}");
+        assert!(partial * 2 > n, "{partial} of {n} edge pixels blended");
+        assert_eq!(hard_partial, 0, "without anti-aliasing edge pixels are all-or-nothing");
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn sse2_paths_give_the_generic_results_bit_for_bit() {
+        let model = crate::FaceModel::canonical(data()).unwrap();
+        let cam = crate::player::face_camera(&model, 1.0);
+        let mut r = Renderer::new(RenderOptions { width: 200, height: 200, ..Default::default() });
+        r.setup(&model.mesh, &model.mesh.positions, &cam);
+        assert!(r.tris.len() > 1000);
+        let split = Offsets::<4>::new(&sample_offsets(2));
+        for (y0, x0) in [(84, 84), (100, 70), (70, 110), (120, 100), (150, 84)] {
+            let tile = [x0, y0, TILE, TILE.min(200 - y0)];
+            let mut a = (vec![[0.0f32; 4]; TILE_AREA], vec![[NONE; 4]; TILE_AREA]);
+            let mut b = a.clone();
+            for (t, tri) in r.tris.iter().enumerate() {
+                rasterise::<4>(tri, t as u32, tile, &split, &mut a.0, &mut a.1);
+                rasterise_x4(tri, t as u32, tile, &split, &mut b.0, &mut b.1);
+            }
+            assert_eq!(a.1, b.1, "triangle ids, tile at ({x0}, {y0})");
+            let bits = |d: &[[f32; 4]]| d.iter().flatten().map(|z| z.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a.0), bits(&b.0), "depths, tile at ({x0}, {y0})");
+            assert!(a.1.iter().flatten().filter(|&&i| i != NONE).count() > TILE_AREA, "tile is covered");
+        }
+        // runs of 7 pixels from each triangle's box corner (partly outside it: extrapolated
+        // values, infinities and NaN must quantise alike too)
+        for tri in r.tris.iter().filter(|t| !t.textured) {
+            let (px, py) = (tri.bbox[0] as f32 + 0.5, tri.bbox[2] as f32 + 0.5);
+            let mut a = [0u8; 21];
+            for (k, o) in a.chunks_exact_mut(3).enumerate() {
+                o.copy_from_slice(&shade(tri, &model.mesh, px + k as f32, py).map(quantise));
+            }
+            let mut b = [0u8; 21];
+            // SAFETY: SSE2 is in the x86-64 baseline.
+            unsafe { shade_run_sse2(tri, px, py, &mut b) };
+            assert_eq!(a, b);
+        }
     }
 }

@@ -2,15 +2,38 @@
 //! 468-vertex face, ≤ 200 µs for the 6393-vertex scan; a 512×512 frame of the canonical face ≥ 200 fps).
 //! `cargo bench -p animate`
 //!
-//! `render_*` rows compare the current renderer (multisampled anti-aliasing) with the one before the
-//! speed work ([`baseline`]: full s × s supersampling) in the same run.
+//! `render_*` rows compare the current renderer (scan-converted visibility buffer, plane
+//! shading) with the one it replaced ([`baseline`], `src/render/reference.rs`: direct edge
+//! evaluation per sample) in the same run.
 
+/// The previous renderer, compiled from the crate's own copy (its test reference).
+#[path = "../../src/render/reference.rs"]
 mod baseline;
 
-use animate::{player, FaceModel, FapEngine, RenderOptions, Renderer};
+use animate::{player, Camera, FaceMesh, FaceModel, FapEngine, Frame, RenderOptions, Renderer};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use std::path::Path;
+
+// The vector helpers `baseline` takes from its parent module (the crate's are private).
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+fn normalize(a: [f32; 3]) -> [f32; 3] {
+    let n = dot(a, a).sqrt();
+    if n > 0.0 {
+        let k = 1.0 / n;
+        [a[0] * k, a[1] * k, a[2] * k]
+    } else {
+        [0.0, 0.0, 1.0]
+    }
+}
 
 fn data() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
