@@ -10,7 +10,7 @@
 //! the mean of its samples on an edge pixel — and box-filters over the samples. That gives the
 //! edges of full supersampling while shading about once per pixel whatever the overdraw.
 //!
-//! How it is fast (issue 5: ≥ 200 fps at 512² on one core): the image is drawn in 32 × 32 tiles
+//! How it is fast (issue 5: ≥ 200 fps at 512² on one core): the image is drawn in 64 × 64 tiles
 //! whose sample buffers stay in the cache; triangles are scan-converted (per sample row, the span
 //! between the edges, computed from each edge's end points so that neighbours agree bit for bit
 //! and no sample is lost or drawn twice), the four samples of a pixel in one SSE2 register on
@@ -95,10 +95,10 @@ impl Frame {
     }
 }
 
-/// Side of the square screen tiles the rasteriser works in, in pixels: a tile's sample planes
-/// (32² pixels × 4 samples × 8 bytes = 32 KiB at 2 × 2) stay in the L1/L2 cache while its
-/// triangles are drawn.
-const TILE: usize = 32;
+/// Side of the square screen tiles the rasteriser works in, in pixels: a tile's sample buffers
+/// (64² pixels × 4 samples × 8 bytes = 128 KiB at 2 × 2) stay in the L2 cache while its
+/// triangles are drawn (32 and 128 measured no faster at 512²).
+const TILE: usize = 64;
 const TILE_AREA: usize = TILE * TILE;
 
 /// Per-triangle set-up, shared by every tile the triangle touches.
@@ -126,7 +126,7 @@ pub struct Renderer {
     lit: Vec<[f32; 2]>,    // Gouraud shade factor and specular term
     tris: Vec<TriSetup>,
     bins: Vec<Vec<u32>>,
-    // one tile's samples, one plane of TILE² per sample: 1/w and the triangle seen there
+    // one tile's samples, N consecutive per pixel: 1/w and the triangle seen there
     // (index into `tris`, NONE = background)
     depth: Vec<f32>,
     ids: Vec<u32>,
@@ -374,8 +374,10 @@ fn fill_background(rgb: &mut [u8], w: usize, tile: [usize; 4], background: [u8; 
 /// would, but without its slower saturation sequence).
 #[inline]
 fn quantise(c: f32) -> u8 {
-    let v = (c * 255.0 + 0.5).max(0.0).min(255.0); // `max` returns 0 for NaN
-                                                   // SAFETY: v is finite and in 0..=255, so the conversion is exact truncation.
+    // not `clamp`, which keeps NaN: `max` turns NaN into 0
+    #[allow(clippy::manual_clamp)]
+    let v = (c * 255.0 + 0.5).max(0.0).min(255.0);
+    // SAFETY: v is finite and in 0..=255, so the conversion is exact truncation.
     unsafe { v.to_int_unchecked::<i32>() as u8 }
 }
 
@@ -450,10 +452,10 @@ fn rasterise<const N: usize>(
         if xmin >= xmax {
             continue;
         }
-        let row = (y - y0) * TILE - x0;
-        let (d, id) = (&mut depth[row + xmin..row + xmax], &mut ids[row + xmin..row + xmax]);
+        let row = (y - y0) * TILE + xmin - x0; // xmin ≥ x0
+        let (d, id) = (&mut depth[row..row + xmax - xmin], &mut ids[row..row + xmax - xmin]);
         for (k, (d, id)) in d.iter_mut().zip(id.iter_mut()).enumerate() {
-            let x = (xmin + k) as f32;
+            let x = (xmin + k) as u32 as f32;
             for j in 0..N {
                 let z = zrow[j] + zx * x;
                 let pass = (x >= xa[j]) & (x < xb[j]) & (z > d[j]);
@@ -560,10 +562,10 @@ fn rasterise_sse2(
         if xmin >= xmax {
             continue;
         }
-        let row = (y - y0) * TILE - x0;
-        let (d, id) = (&mut depth[row + xmin..row + xmax], &mut ids[row + xmin..row + xmax]);
-        for (k, (d, id)) in d.iter_mut().zip(id.iter_mut()).enumerate() {
-            let x = splat((xmin + k) as f32);
+        let row = (y - y0) * TILE + xmin - x0; // xmin ≥ x0
+        let (d, id) = (&mut depth[row..row + xmax - xmin], &mut ids[row..row + xmax - xmin]);
+        let mut x = splat(xmin as f32);
+        for (d, id) in d.iter_mut().zip(id.iter_mut()) {
             let z = _mm_add_ps(zrow, _mm_mul_ps(zx_v, x));
             // SAFETY: `d` and `id` are references to 4 contiguous f32 / u32 (16 bytes); the
             // unaligned load and store instructions have no alignment requirement.
@@ -577,6 +579,7 @@ fn rasterise_sse2(
                 _mm_storeu_ps(d.as_mut_ptr(), nd);
                 _mm_storeu_si128(id.as_mut_ptr().cast(), ni);
             }
+            x = _mm_add_ps(x, one); // whole numbers: exact
         }
     }
 }
