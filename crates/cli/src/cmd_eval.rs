@@ -35,6 +35,9 @@ pub enum DetectorChoice {
     SeetaHaar,
     /// SeetaFace alone.
     Seeta,
+    /// SeetaFace, then HOG, then Haar; where all find nothing, the rescue search (lower thresholds on
+    /// padded, upsampled and rotated views, gated by the landmark fit; `track::detect::rescue`).
+    Rescue,
 }
 
 /// Any detector behind one type, so each worker thread can build its own.
@@ -62,6 +65,7 @@ fn make(choice: DetectorChoice) -> Result<AnyDetector, String> {
         }
         DetectorChoice::SeetaHaar => Box::new(FallbackDetector::seeta_then_haar()?),
         DetectorChoice::Seeta => Box::new(seeta()?),
+        DetectorChoice::Rescue => Box::new(track::detect::rescue::RescueDetector::standard()?),
     }))
 }
 

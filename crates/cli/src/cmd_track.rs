@@ -10,7 +10,7 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use track::asm::AsmModel;
-use track::tracker::{jitter, Jitter, LandmarkMethod, ShapePca, Track, Tracker, TrackerConfig, TrackerStats};
+use track::tracker::{iris_jitter, jitter, Jitter, LandmarkMethod, ShapePca, Track, Tracker, TrackerConfig, TrackerStats};
 use track::video::{OpenOptions, RawSpec, VideoReader, VideoWriter};
 
 use crate::exit::user;
@@ -213,6 +213,8 @@ struct ModeReport {
     frames: usize,
     tracked: usize,
     jitter: Option<Jitter>,
+    /// Jitter of the two iris centres (frames with both irises).
+    iris_jitter: Option<Jitter>,
     detections: usize,
     losses: usize,
     detect_ms: f64,
@@ -230,6 +232,8 @@ struct Report {
     per_frame: ModeReport,
     /// Kalman jitter / per-frame jitter.
     jitter_ratio: Option<f64>,
+    /// The same for the iris centres.
+    iris_jitter_ratio: Option<f64>,
 }
 
 fn mode_report(track: &Track, stats: &TrackerStats, secs: f64) -> ModeReport {
@@ -239,6 +243,7 @@ fn mode_report(track: &Track, stats: &TrackerStats, secs: f64) -> ModeReport {
         frames: track.frames.len(),
         tracked: track.tracked_frames(),
         jitter: jitter(&track.frames),
+        iris_jitter: iris_jitter(&track.frames),
         detections: stats.detections,
         losses: stats.losses,
         detect_ms: per(stats.detect_time, stats.detections),
@@ -274,6 +279,10 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
         _ => None,
     };
+    let iris_jitter_ratio = match (kalman.iris_jitter, per_frame.iris_jitter) {
+        (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
+        _ => None,
+    };
     let r = Report {
         video: video.display().to_string(),
         width: info.width,
@@ -282,6 +291,7 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         kalman,
         per_frame,
         jitter_ratio,
+        iris_jitter_ratio,
     };
     if a.json {
         println!("{}", serde_json::to_string(&r).context("serialising the report")?);
@@ -292,13 +302,17 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         let j = m
             .jitter
             .map_or("n/a".to_string(), |j| format!("{:.3}% IOD over {} triples", j.mean_pct, j.triples));
+        let ij = m.iris_jitter.map_or("n/a".to_string(), |j| format!("{:.3}%", j.mean_pct));
         println!(
-            "  {:15} tracked {}/{}  jitter {}  detections {} ({:.2} ms)  losses {}  landmarks {:.3} ms  end-to-end {:.1} fps",
-            m.method, m.tracked, m.frames, j, m.detections, m.detect_ms, m.losses, m.landmark_ms, m.fps_end_to_end
+            "  {:15} tracked {}/{}  jitter {}  iris jitter {}  detections {} ({:.2} ms)  losses {}  landmarks {:.3} ms  end-to-end {:.1} fps",
+            m.method, m.tracked, m.frames, j, ij, m.detections, m.detect_ms, m.losses, m.landmark_ms, m.fps_end_to_end
         );
     }
     if let Some(x) = r.jitter_ratio {
         println!("  jitter kalman / per-frame = {x:.3}");
+    }
+    if let Some(x) = r.iris_jitter_ratio {
+        println!("  iris jitter kalman / per-frame = {x:.3}");
     }
     Ok(())
 }

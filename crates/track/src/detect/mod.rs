@@ -43,6 +43,7 @@ pub mod eval;
 pub mod haar;
 pub mod hog;
 pub mod photo;
+pub mod rescue;
 pub mod seeta;
 
 use image::GrayImage;

@@ -37,6 +37,25 @@ impl CvFilter {
         (z - self.x, self.pxx + r2)
     }
 
+    /// Like [`CvFilter::update`], but first inflates the prior covariance when the innovation is
+    /// improbable under the constant-velocity model (an acceleration the process noise does not cover):
+    /// with `nis = ν²/S > gate`, `P ← P · nis/gate` (a fading-memory adaptive filter), so the filter
+    /// trusts the measurement more during a manoeuvre and smooths fully when the motion is steady.
+    /// `gate ≤ 0` turns the adaptation off. Returns the inflation factor applied (1 = none).
+    pub fn update_adaptive(&mut self, z: f64, r2: f64, gate: f64) -> f64 {
+        let (nu, s) = self.innovation(z, r2);
+        let nis = nu * nu / s;
+        let mut k = 1.0;
+        if gate > 0.0 && nis > gate && nis.is_finite() {
+            k = nis / gate;
+            self.pxx *= k;
+            self.pxv *= k;
+            self.pvv *= k;
+        }
+        self.update(z, r2);
+        k
+    }
+
     /// Incorporates a measurement `z` with variance `r2`.
     pub fn update(&mut self, z: f64, r2: f64) {
         let (nu, s) = self.innovation(z, r2);
@@ -70,5 +89,32 @@ mod tests {
         assert!(err / 99.0 < 0.3, "mean error {}", err / 99.0);
         assert!((f.v - 0.5).abs() < 0.02, "{f:?}");
         assert!(f.pxx > 0.0 && f.pvv > 0.0 && f.pxx * f.pvv >= f.pxv * f.pxv);
+    }
+
+    /// A still target that starts moving fast: the adaptive update catches up in far fewer frames than
+    /// the plain one, and on the still part (no manoeuvre) both give the same estimate.
+    #[test]
+    fn adaptive_update_cuts_lag_on_a_manoeuvre() {
+        let run = |gate: f64| {
+            let mut f = CvFilter::new(0.0, 1.0, 1e-4);
+            let mut lag_sum = 0.0;
+            let mut still = Vec::new();
+            for t in 1..60 {
+                f.predict(0.01);
+                let truth = if t < 30 { 0.0 } else { 3.0 * (t - 30) as f64 };
+                let z = truth + if t % 2 == 0 { 0.5 } else { -0.5 };
+                f.update_adaptive(z, 1.0, gate);
+                if t < 30 {
+                    still.push(f.x);
+                } else if t < 40 {
+                    lag_sum += (truth - f.x).abs();
+                }
+            }
+            (lag_sum / 10.0, still)
+        };
+        let (lag_plain, still_plain) = run(0.0);
+        let (lag_adaptive, still_adaptive) = run(9.0);
+        assert!(lag_adaptive < 0.3 * lag_plain, "lag {lag_adaptive} vs {lag_plain}");
+        assert_eq!(still_plain, still_adaptive);
     }
 }

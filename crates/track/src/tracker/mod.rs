@@ -32,8 +32,9 @@
 //!
 //! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
 //! irises, iris_radii, box, confidence}]}`); the irises are located in each frame from its output
-//! landmarks ([`crate::iris`]) and are not filtered.
+//! landmarks ([`crate::iris`]) and, in Kalman mode, filtered in the eye frames ([`irises`]).
 
+pub mod irises;
 pub mod kalman;
 pub mod pca;
 
@@ -50,6 +51,7 @@ use crate::landmarks::{FaceBox, Point2};
 use crate::shape::Similarity2;
 use crate::video::{Frame, VideoError, VideoReader};
 
+pub use irises::{IrisFilterConfig, IrisSmoother};
 use kalman::CvFilter;
 pub use pca::{Projection, ShapePca, ShapePcaError};
 
@@ -83,15 +85,38 @@ pub struct TrackerConfig {
     pub residual_gate: f64,
     /// Re-initialisation gate on the normalised innovation squared (per state coordinate, averaged).
     pub nis_gate: f64,
+    /// Normalised innovation squared (per coordinate) above which the filter's prior covariance is
+    /// inflated before the update ([`kalman::CvFilter::update_adaptive`]); 0 = plain Kalman update.
+    #[serde(default)]
+    pub adapt_nis: f64,
+    /// Distance of the measured pose from the predicted one (in face-scale units) above which the ERT
+    /// runs a second time from the measured shape's box; 0 = never.
+    #[serde(default = "refine_shift")]
+    pub refine_shift: f64,
+    /// Mean landmark move of that second pass (fraction of the inter-ocular distance) above which the
+    /// track counts as lost.
+    #[serde(default = "refine_loss_iod")]
+    pub refine_loss_iod: f64,
     /// Smallest face box side in pixels the track may shrink to.
     pub min_box: f32,
     /// Locate the irises in every tracked frame.
     #[serde(default = "yes")]
     pub irises: bool,
+    /// Smoothing of the irises in the eye frames (Kalman mode only).
+    #[serde(default)]
+    pub iris_filter: IrisFilterConfig,
 }
 
 fn yes() -> bool {
     true
+}
+
+fn refine_shift() -> f64 {
+    TrackerConfig::default().refine_shift
+}
+
+fn refine_loss_iod() -> f64 {
+    TrackerConfig::default().refine_loss_iod
 }
 
 impl Default for TrackerConfig {
@@ -110,8 +135,12 @@ impl Default for TrackerConfig {
             shape_gate: 3.0,
             residual_gate: 0.12,
             nis_gate: 40.0,
+            adapt_nis: 4.0,
+            refine_shift: 0.05,
+            refine_loss_iod: 0.1,
             min_box: 16.0,
             irises: true,
+            iris_filter: IrisFilterConfig::default(),
         }
     }
 }
@@ -184,6 +213,8 @@ pub struct TrackerStats {
     pub losses: usize,
     /// Times a large innovation re-initialised the filter without a detection.
     pub reinits: usize,
+    /// Second ERT passes after a measurement far from the prediction.
+    pub refines: usize,
     /// Time spent converting frames to grey.
     pub grey_time: Duration,
     /// Time spent locating irises.
@@ -214,6 +245,7 @@ pub struct Tracker {
     pub stats: TrackerStats,
     model_name: String,
     method: LandmarkMethod,
+    irises: IrisSmoother,
 }
 
 /// Which landmark model the tracker runs in each frame's box.
@@ -225,6 +257,21 @@ pub enum LandmarkMethod {
     Asm(crate::asm::AsmModel),
     /// The paper's coarse-to-fine locator refined by the ASM ([`crate::c2f`]).
     C2f(crate::asm::AsmModel),
+}
+
+/// The `model` string of a [`Track`]: which landmark model, shape model and detector made it.
+fn model_description(method: &LandmarkMethod, pca: &ShapePca, detector: &str) -> String {
+    let landmarks = match method {
+        LandmarkMethod::Ert => "ERT: dlib shape_predictor_68_face_landmarks".to_string(),
+        LandmarkMethod::Asm(m) => format!("enhanced ASM ({} points) from {}", m.box_mean.len(), m.source),
+        LandmarkMethod::C2f(m) => format!(
+            "coarse-to-fine organ locator (region-grown irises, projections, lip Fisher + template) refined by \
+             the enhanced ASM ({} points) from {}",
+            m.box_mean.len(),
+            m.source
+        ),
+    };
+    format!("{landmarks}; shape PCA: {} modes from {}; detector: {detector}", pca.n_modes(), pca.source)
 }
 
 fn pose_coords(p: &Similarity2) -> [f64; 4] {
@@ -244,12 +291,8 @@ impl Tracker {
         ert: ShapePredictor,
         detector: Box<dyn FaceDetector>,
     ) -> Self {
-        let model_name = format!(
-            "ERT: dlib shape_predictor_68_face_landmarks; shape PCA: {} modes from {}; detector: {}",
-            pca.n_modes(),
-            pca.source,
-            detector.name()
-        );
+        let model_name = model_description(&LandmarkMethod::Ert, &pca, detector.name());
+        let iris_filter = config.iris_filter;
         Tracker {
             config,
             pca,
@@ -259,6 +302,7 @@ impl Tracker {
             stats: TrackerStats::default(),
             model_name,
             method: LandmarkMethod::Ert,
+            irises: IrisSmoother::new(iris_filter),
         }
     }
 
@@ -292,6 +336,7 @@ impl Tracker {
     /// Forgets the current track (the next frame starts with detection).
     pub fn reset(&mut self) {
         self.state = None;
+        self.irises.reset();
     }
 
     /// Whether a track is currently held.
@@ -311,8 +356,9 @@ impl Tracker {
         l
     }
 
-    /// Switches the landmark method (ERT by default).
+    /// Switches the landmark method (ERT by default); the [`Tracker::model`] string follows.
     pub fn set_method(&mut self, method: LandmarkMethod) {
+        self.model_name = model_description(&method, &self.pca, self.detector.name());
         self.method = method;
     }
 
@@ -413,8 +459,9 @@ impl Tracker {
         if !force && nis > self.config.nis_gate {
             return Err(Reject::Innovation);
         }
+        let gate = self.config.adapt_nis;
         for ((f, &zi), &(r2, _)) in st.filters.iter_mut().zip(&z).zip(&noise) {
-            f.update(zi, r2);
+            f.update_adaptive(zi, r2, gate);
         }
         let c_innov = (1.0 - nis / self.config.nis_gate).clamp(0.0, 1.0) as f32;
         Ok(self.shape_confidence(p).min(c_innov))
@@ -446,15 +493,20 @@ impl Tracker {
         let grey = grey_like_dlib(rgb);
         self.stats.grey_time += t.elapsed();
         let mut out = self.process_shape(rgb, &grey, index, time);
-        if self.config.irises {
-            if let Some(points) = &out.landmarks {
+        match (&out.landmarks, self.config.irises) {
+            (Some(points), true) => {
                 let t = Instant::now();
-                if let [Some(l), Some(r)] = locate_irises(&grey, points, &IrisParams::default()) {
+                let mut found = locate_irises(&grey, points, &IrisParams::default());
+                if self.config.kalman {
+                    found = self.irises.update(points, found);
+                }
+                if let [Some(l), Some(r)] = found {
                     out.irises = Some([l.centre, r.centre]);
                     out.iris_radii = Some([l.radius, r.radius]);
                 }
                 self.stats.iris_time += t.elapsed();
             }
+            _ => self.irises.reset(),
         }
         out
     }
@@ -498,8 +550,28 @@ impl Tracker {
         let tracked = match predicted_pose.and_then(|p| self.pose_box(&p)).filter(|b| self.box_ok(b, w, h)) {
             None => None,
             Some(face) => {
-                let points = self.landmarks(rgb, grey, &face);
-                match self.pca.project(&points) {
+                let mut points = self.landmarks(rgb, grey, &face);
+                let mut face = face;
+                let mut lost = false;
+                // A measurement far from the prediction (fast motion): the ERT ran from a box off the
+                // face, so run it once more from the measured shape's own box; if that pass moves the
+                // shape a lot again, the fit is not converging on a face — a loss of track.
+                if self.config.refine_shift > 0.0 {
+                    if let (Some(p0), Some(pp)) = (self.pca.project(&points), predicted_pose) {
+                        let shift = (p0.pose.tx - pp.tx).hypot(p0.pose.ty - pp.ty) / pp.scale().max(1e-9);
+                        if shift > self.config.refine_shift {
+                            if let Some(face2) = self.pose_box(&p0.pose).filter(|b| self.box_ok(b, w, h)) {
+                                let points2 = self.landmarks(rgb, grey, &face2);
+                                let moved = mean_distance(&points, &points2) / iod(&points2).max(1e-6);
+                                self.stats.refines += 1;
+                                lost = moved > self.config.refine_loss_iod;
+                                points = points2;
+                                face = face2;
+                            }
+                        }
+                    }
+                }
+                match self.pca.project(&points).filter(|_| !lost) {
                     None => None,
                     Some(p) => match self.update(&p, false) {
                         Ok(c) => Some((c, face)),
@@ -529,6 +601,7 @@ impl Tracker {
             None => {
                 self.stats.losses += 1;
                 self.state = None;
+                self.irises.reset();
                 self.acquire(rgb, grey, &mut out);
             }
         }
@@ -574,6 +647,19 @@ pub enum TrackError {
     Output { frame: usize, message: String },
 }
 
+fn mean_distance(a: &[Point2], b: &[Point2]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| ((p[0] - q[0]) as f64).hypot((p[1] - q[1]) as f64)).sum::<f64>()
+        / a.len().max(1) as f64
+}
+
+/// Outer-eye-corner distance of a 68-point shape.
+fn iod(p: &[Point2]) -> f64 {
+    if p.len() < 46 {
+        return 0.0;
+    }
+    ((p[36][0] - p[45][0]) as f64).hypot((p[36][1] - p[45][1]) as f64)
+}
+
 /// Jitter of a landmark track: the mean over frame triples (t−1, t, t+1 all tracked) and the 68 points of
 /// `|p(t+1) − 2 p(t) + p(t−1)|`, in % of the inter-ocular distance (outer eye corners) at t.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -605,6 +691,39 @@ pub fn jitter(frames: &[TrackFrame]) -> Option<Jitter> {
             })
             .sum::<f64>()
             / 68.0;
+        sum += 100.0 * d / iod;
+        n += 1;
+    }
+    (n > 0).then(|| Jitter { mean_pct: sum / n as f64, triples: n })
+}
+
+/// [`Jitter`] of the two iris centres: the mean second difference over frame triples with both irises
+/// found in all three, in % of the inter-ocular distance (outer eye corners) at the middle frame.
+pub fn iris_jitter(frames: &[TrackFrame]) -> Option<Jitter> {
+    let mut sum = 0.0;
+    let mut n = 0;
+    for w in frames.windows(3) {
+        let (Some(a), Some(b), Some(c)) = (&w[0].irises, &w[1].irises, &w[2].irises) else {
+            continue;
+        };
+        let Some(l) = w[1].landmarks.as_ref().filter(|l| l.len() == 68) else {
+            continue;
+        };
+        if w[2].index != w[0].index + 2 {
+            continue;
+        }
+        let iod = ((l[36][0] - l[45][0]) as f64).hypot((l[36][1] - l[45][1]) as f64);
+        if iod <= 1e-6 {
+            continue;
+        }
+        let d: f64 = (0..2)
+            .map(|i| {
+                let dx = c[i][0] as f64 - 2.0 * b[i][0] as f64 + a[i][0] as f64;
+                let dy = c[i][1] as f64 - 2.0 * b[i][1] as f64 + a[i][1] as f64;
+                dx.hypot(dy)
+            })
+            .sum::<f64>()
+            / 2.0;
         sum += 100.0 * d / iod;
         n += 1;
     }
