@@ -10,7 +10,9 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use track::asm::AsmModel;
-use track::tracker::{iris_jitter, jitter, Jitter, LandmarkMethod, ShapePca, Track, Tracker, TrackerConfig, TrackerStats};
+use track::tracker::{
+    iris_jitter, jitter, Jitter, LandmarkMethod, ShapePca, Track, Tracker, TrackerConfig, TrackerStats,
+};
 use track::video::{OpenOptions, RawSpec, VideoReader, VideoWriter};
 
 use crate::exit::user;

@@ -146,7 +146,11 @@ fn sweep_noise_levels() {
 /// A "video" with known landmarks: an LFPW train face cropped (3× its landmark box, scaled so the box
 /// is `face_px` wide) and moved by sub-pixel translations — still for 15 frames, then a fast
 /// two-axis oscillation (up to ≈ 10% of the face width per frame), then a hard stop and still again.
-fn moving_face(image: &image::RgbImage, points: &[[f32; 2]], face_px: f32) -> Vec<(image::RgbImage, Vec<[f32; 2]>)> {
+fn moving_face(
+    image: &image::RgbImage,
+    points: &[[f32; 2]],
+    face_px: f32,
+) -> Vec<(image::RgbImage, Vec<[f32; 2]>)> {
     let b = track::detect::adapter::points_bbox(points).unwrap();
     let k = face_px / b.width;
     let side = (3.0 * face_px).round() as u32;
@@ -157,25 +161,27 @@ fn moving_face(image: &image::RgbImage, points: &[[f32; 2]], face_px: f32) -> Ve
         let (ax, ay) = (x - fx, y - fy);
         let px = |i: i64, j: i64| image.get_pixel(i.clamp(0, w - 1) as u32, j.clamp(0, h - 1) as u32).0;
         let (x0, y0) = (fx as i64, fy as i64);
-        let mut out = [0u8; 3];
-        for c in 0..3 {
+        image::Rgb(std::array::from_fn(|c| {
             let v = (1.0 - ay) * ((1.0 - ax) * px(x0, y0)[c] as f32 + ax * px(x0 + 1, y0)[c] as f32)
                 + ay * ((1.0 - ax) * px(x0, y0 + 1)[c] as f32 + ax * px(x0 + 1, y0 + 1)[c] as f32);
-            out[c] = v.round().clamp(0.0, 255.0) as u8;
-        }
-        image::Rgb(out)
+            v.round().clamp(0.0, 255.0) as u8
+        }))
     };
     let half = side as f32 / 2.0;
     (0..75)
         .map(|t| {
             let s = (t.clamp(15, 60) - 15) as f32;
             let amp = 0.25 * face_px;
-            let (dx, dy) = (amp * (s * std::f32::consts::TAU / 16.0).sin(), 0.4 * amp * (s * std::f32::consts::TAU / 23.0).sin());
+            let (dx, dy) = (
+                amp * (s * std::f32::consts::TAU / 16.0).sin(),
+                0.4 * amp * (s * std::f32::consts::TAU / 23.0).sin(),
+            );
             // crop pixel (u, v) shows image point ((u − half − dx)/k + cx, (v − half − dy)/k + cy).
             let img = image::RgbImage::from_fn(side, side, |u, v| {
                 sample((u as f32 - half - dx) / k + cx, (v as f32 - half - dy) / k + cy)
             });
-            let truth = points.iter().map(|p| [(p[0] - cx) * k + half + dx, (p[1] - cy) * k + half + dy]).collect();
+            let truth =
+                points.iter().map(|p| [(p[0] - cx) * k + half + dx, (p[1] - cy) * k + half + dy]).collect();
             (img, truth)
         })
         .collect()
@@ -210,9 +216,10 @@ fn nme_pct(frames: &[TrackFrame], truth: &[Vec<[f32; 2]>]) -> (f64, usize) {
     for (f, t) in frames.iter().zip(truth) {
         if let Some(l) = &f.landmarks {
             let iod = (t[36][0] - t[45][0]).hypot(t[36][1] - t[45][1]) as f64;
-            s += l.iter().zip(t).map(|(p, q)| ((p[0] - q[0]) as f64).hypot((p[1] - q[1]) as f64)).sum::<f64>()
-                / 68.0
-                / iod;
+            s +=
+                l.iter().zip(t).map(|(p, q)| ((p[0] - q[0]) as f64).hypot((p[1] - q[1]) as f64)).sum::<f64>()
+                    / 68.0
+                    / iod;
             n += 1;
         }
     }
@@ -226,7 +233,8 @@ fn nme_pct(frames: &[TrackFrame], truth: &[Vec<[f32; 2]>]) -> (f64, usize) {
 #[test]
 fn moving_lfpw_faces_no_lag_and_steadier() {
     let n: usize = std::env::var("MOVING_FACES").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/landmarks/lfpw-train"));
+    let dir =
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/landmarks/lfpw-train"));
     let items = track::detect::eval::annotated_images(&dir, Some(n)).unwrap();
     let (mut nk, mut np, mut jk, mut jp, mut count) = (0.0, 0.0, 0.0, 0.0, 0);
     for item in &items {
@@ -282,7 +290,11 @@ fn moving_lfpw_faces_no_lag_and_steadier() {
                     .zip(&truth)
                     .map(|(f, t)| {
                         let l = f.landmarks.as_ref().unwrap();
-                        l.iter().zip(t).zip(&truth[0]).map(|((p, q), r)| [p[0] - q[0] + r[0], p[1] - q[1] + r[1]]).collect()
+                        l.iter()
+                            .zip(t)
+                            .zip(&truth[0])
+                            .map(|((p, q), r)| [p[0] - q[0] + r[0], p[1] - q[1] + r[1]])
+                            .collect()
                     })
                     .collect(),
             )
@@ -292,7 +304,8 @@ fn moving_lfpw_faces_no_lag_and_steadier() {
             eprintln!("{}: not every frame tracked ({fk}/{fp})", item.image.display());
             continue;
         }
-        let (ejk, ejp) = (jitter(&error_frames(&k)).unwrap().mean_pct, jitter(&error_frames(&p)).unwrap().mean_pct);
+        let (ejk, ejp) =
+            (jitter(&error_frames(&k)).unwrap().mean_pct, jitter(&error_frames(&p)).unwrap().mean_pct);
         let jt = jitter(&true_frames).unwrap().mean_pct;
         eprintln!(
             "{}: NME kalman {ek:.2}% ({fk} frames) per-frame {ep:.2}% ({fp}); jitter kalman {:.3} per-frame {:.3} truth {jt:.3} (ratio {:.2}); error jitter kalman {ejk:.3} per-frame {ejp:.3}",
@@ -331,12 +344,14 @@ fn moving_lfpw_faces_no_lag_and_steadier() {
 fn sweep_adaptive_gate() {
     let clips = std::env::var("SWEEP_CLIPS")
         .unwrap_or_else(|_| "liveportrait/d11.mp4,liveportrait/d12.mp4,carphone.mp4".to_string());
-    let configs = std::env::var("SWEEP_CONFIGS").unwrap_or_else(|_| "0:1:1:0;0:1:1:0.1;4:1:1:0.1;4:1:1:0.05".to_string());
+    let configs = std::env::var("SWEEP_CONFIGS")
+        .unwrap_or_else(|_| "0:1:1:0;0:1:1:0.1;4:1:1:0.1;4:1:1:0.05".to_string());
     for clip in clips.split(',') {
         let frames: Vec<_> = VideoReader::open(video(clip)).unwrap().map(|f| f.unwrap()).collect();
         let run = |c: TrackerConfig| {
             let mut t = Tracker::with_default_models(c).unwrap();
-            let out: Vec<TrackFrame> = frames.iter().map(|f| t.process(&f.image, f.index, f.time_s)).collect();
+            let out: Vec<TrackFrame> =
+                frames.iter().map(|f| t.process(&f.image, f.index, f.time_s)).collect();
             (out, t.stats)
         };
         let (base, _) = run(TrackerConfig::per_frame());

@@ -32,9 +32,17 @@
 //! | SeetaFace 1.5, then Haar when Seeta finds nothing ([`FallbackDetector`]) | 796 (98.88%) | 3/4 | 0 |
 //! | dlib HOG ([`hog::HogDetector`], dlib's default threshold) | 758 (94.16%) | 3/4 | 0 |
 //! | SeetaFace, then HOG, then Haar | 798 (99.13%) | — | 0 (each alone finds none) |
+//! | that chain, then the rescue stage ([`rescue::RescueDetector::standard`]) | 802 (99.63%) | 4/4 | 0 |
 //!
-//! The target of 99.5% is not reached: the misses are faces cut by the image border, dark or
-//! strongly turned. Time per detection (criterion, `cargo bench -p track --bench detect`, loaded
+//! The rescue stage (lower thresholds on padded, upsampled and ±25°-rotated views, each candidate
+//! verified by the landmark fit, see [`rescue`]) reaches the 99.5%: `cargo test -p track
+//! --release --test rescue -- --ignored measure_rescue --nocapture`. The 3 LFPW faces still missed are a
+//! painted, strongly shadowed face (image_0284), a heavily bearded face in a poster (image_0370) and a
+//! grey close-up under a cap (image_0399): candidates exist but their aligned scores stay below the
+//! gate. Its cost: when the chain finds a face, one more padded view (≈ +0.2–1 s on a 400×600 image,
+//! loaded machine); on a frame with no face every view, ≈ 2.1–2.7 s per 960×540 frame (loaded 2-core
+//! machine) — so it is for still images and (re)acquisition, not for every frame of a video without a
+//! face; the tracker keeps the SeetaFace → Haar chain. Time per detection of the chain (criterion, `cargo bench -p track --bench detect`, loaded
 //! 2-core machine): SeetaFace 12 ms on a 176×144 frame and 173 ms on a 412×600 image; Haar 25 ms
 //! and 369 ms.
 

@@ -3,22 +3,25 @@
 //! keep only candidates on which the 68-point landmark model fits consistently, so the lower
 //! thresholds add no false positives.
 //!
-//! Why: the misses of SeetaFace → HOG → Haar on LFPW train are faces cut by the image edge, tilted
-//! heads, small or low-contrast faces (posters, paintings). Each detector scores such faces just below
-//! its threshold or not at all at the upright, unpadded scales. Lowering the thresholds alone finds them
-//! but also finds "faces" in cartoons and textures; what separates the two is the landmark fit:
+//! Why: the misses of SeetaFace → HOG → Haar on LFPW train (7 of 805) are tilted heads, faces cut by
+//! the image edge, low-contrast faces in posters and paintings, and faces beside another face that the
+//! chain does find (the tracker takes the largest, but the annotated one is missed). Lowering the
+//! thresholds alone finds them but also finds "faces" in the cartoon title of the py-feat no-face
+//! clips. What separates the two is a **landmark-fit check**: dlib's ERT ([`crate::ert`]) is fitted in
+//! the candidate's box, the face is warped by the similarity of that fit to an upright, canonical
+//! crop ([`aligned_crop`], the face's dlib box 100 px in a 200 px crop), and the HOG and SeetaFace
+//! detectors score that crop ([`aligned_scores`]). A real face, once upright and at the detectors'
+//! favourite scale, scores well; the title letters do not. The fit must also be a plausible shape
+//! under the tracker's shape PCA ([`crate::tracker::ShapePca`], Mahalanobis distance and residual).
 //!
-//! - **fit consistency**: dlib's ERT ([`crate::ert`]) started from the candidate box and from boxes
-//!   shifted and scaled around it converges to the same landmarks on a face (its cascade was trained to
-//!   absorb such box errors) and to different ones on clutter. The spread is the mean point distance of
-//!   the perturbed fits from the central fit, in % of the fit's inter-ocular distance;
-//! - **shape plausibility**: the central fit projected on the tracker's shape PCA
-//!   ([`crate::tracker::ShapePca`]): the squared Mahalanobis distance per mode and the out-of-model
-//!   residual, the same quantities that gate the tracker.
+//! Also tried and rejected: ERT fit consistency (the spread of fits from shifted and scaled boxes):
+//! 4–34% of the IOD on the missed faces against 8.6–27% on the title letters, no usable threshold.
 //!
-//! A rescued face's box is the dlib-convention box of its fitted landmarks
-//! ([`super::adapter::dlib_box_from_landmarks`]) mapped back to the original image, so the landmark model
-//! gets the box convention it was trained with. Measured figures are in [`super`]'s module doc.
+//! Measured with `explore_rescue_candidates` (tests/rescue.rs): on the no-face frames the best aligned
+//! scores are HOG 0.01 and SeetaFace 1.31; the gate ([`FitGate::default`]) accepts HOG ≥ 0.3 or
+//! SeetaFace ≥ 2.0. A rescued face's box is the dlib-convention box of its fitted landmarks
+//! ([`super::adapter::dlib_box_from_landmarks`]) mapped back to the original image, so the landmark
+//! model gets the box convention it was trained with.
 
 use image::GrayImage;
 
@@ -42,10 +45,7 @@ impl ViewTransform {
     pub fn to_view(&self, p: Point2) -> Point2 {
         let (s, c) = self.angle.sin_cos();
         let (x, y) = (p[0] - self.centre_in[0], p[1] - self.centre_in[1]);
-        [
-            self.scale * (c * x - s * y) + self.centre_out[0],
-            self.scale * (s * x + c * y) + self.centre_out[1],
-        ]
+        [self.scale * (c * x - s * y) + self.centre_out[0], self.scale * (s * x + c * y) + self.centre_out[1]]
     }
 
     pub fn to_image(&self, v: Point2) -> Point2 {
@@ -129,7 +129,11 @@ const CROP_FACE: f32 = 100.0;
 /// The face whose landmarks are `points` (in `image`) warped by a similarity so that it is upright,
 /// centred and its dlib-convention box is [`CROP_FACE`] pixels wide, in a [`CROP_SIDE`]² crop; with
 /// the landmarks in crop coordinates.
-pub fn aligned_crop(image: &GrayImage, points: &[Point2], pca: &ShapePca) -> Option<(GrayImage, Vec<Point2>)> {
+pub fn aligned_crop(
+    image: &GrayImage,
+    points: &[Point2],
+    pca: &ShapePca,
+) -> Option<(GrayImage, Vec<Point2>)> {
     let proj = pca.project(points)?;
     let mean = pca.reconstruct(&Similarity2::IDENTITY, &vec![0.0; pca.n_modes()]);
     let mb = dlib_box_from_landmarks(&mean)?;
@@ -137,7 +141,8 @@ pub fn aligned_crop(image: &GrayImage, points: &[Point2], pca: &ShapePca) -> Opt
     let [mcx, mcy] = mb.centre();
     let half = CROP_SIDE as f64 / 2.0;
     // crop = k (q − m_c) + half, q = model coordinates; image = pose(q).
-    let crop_to_model = Similarity2 { a: 1.0 / k, b: 0.0, tx: mcx as f64 - half / k, ty: mcy as f64 - half / k };
+    let crop_to_model =
+        Similarity2 { a: 1.0 / k, b: 0.0, tx: mcx as f64 - half / k, ty: mcy as f64 - half / k };
     let model_to_image = proj.pose;
     let image_to_crop = compose(&model_to_image, &crop_to_model).inverse()?;
     let (w, h) = image.dimensions();
@@ -200,7 +205,12 @@ pub fn aligned_scores(
 
 /// Fits `ert` in `face` (dlib convention) of `image` and projects the fit on the shape model; `None`
 /// for a degenerate fit. The aligned scores are left at `-inf` (see [`aligned_scores`]).
-pub fn check_fit(ert: &ShapePredictor, pca: &ShapePca, image: &GrayImage, face: &FaceBox) -> Option<FitCheck> {
+pub fn check_fit(
+    ert: &ShapePredictor,
+    pca: &ShapePca,
+    image: &GrayImage,
+    face: &FaceBox,
+) -> Option<FitCheck> {
     let points = ert.predict(image, face).points;
     let iod = (points[36][0] - points[45][0]).hypot(points[36][1] - points[45][1]);
     if !(iod.is_finite() && iod > 1.0) {
@@ -389,8 +399,11 @@ impl RescueDetector {
                 fallback: Box::new(HaarDetector::frontal_default().map_err(|x| e(&x))?),
             }),
         };
-        let seeta = SeetaDetector::with_params(SeetaParams { score_threshold: seeta_threshold, ..Default::default() })
-            .map_err(|x| e(&x))?;
+        let seeta = SeetaDetector::with_params(SeetaParams {
+            score_threshold: seeta_threshold,
+            ..Default::default()
+        })
+        .map_err(|x| e(&x))?;
         let mut hog = HogDetector::new().map_err(|x| e(&x))?;
         hog.params = HogParams { adjust_threshold: hog_adjust };
         let ert = ShapePredictor::load(ShapePredictor::default_path()).map_err(|x| e(&x))?;
@@ -434,8 +447,12 @@ impl FaceDetector for RescueDetector {
     /// there is still no face, the other views in order until one gives an accepted candidate.
     fn detect(&mut self, image: &GrayImage) -> Vec<Detection> {
         let a = self.chain.dlib_adapter();
-        let mut faces: Vec<Detection> =
-            self.chain.detect(image).into_iter().map(|d| Detection { face: a.apply(&d.face), score: d.score }).collect();
+        let mut faces: Vec<Detection> = self
+            .chain
+            .detect(image)
+            .into_iter()
+            .map(|d| Detection { face: a.apply(&d.face), score: d.score })
+            .collect();
         let views = self.views.clone();
         let Some((first, rest)) = views.split_first() else {
             return faces;

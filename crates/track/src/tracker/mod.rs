@@ -16,19 +16,34 @@
 //!    the measured shape's own box and, if that is plausible, re-initialises the filter there;
 //!    an implausible shape, a box off the image or a failed re-try is a **loss of track**, and the same
 //!    frame is searched again by the detector (the largest face, or the `face`-th largest);
-//! 5. update the filter; the output landmarks are the filtered state's shape.
+//!    A measurement whose pose is more than [`TrackerConfig::refine_shift`] of the face scale from the
+//!    prediction (fast motion: the ERT started from a box off the face) gets a second ERT pass from
+//!    its own box; if that pass moves the landmarks by more than [`TrackerConfig::refine_loss_iod`] of
+//!    the eye distance the fit is not converging on a face and the track counts as lost;
+//! 5. update the filter — adaptively: a coordinate whose innovation is improbable under the
+//!    constant-velocity model gets its prior covariance inflated first
+//!    ([`kalman::CvFilter::update_adaptive`], gate [`TrackerConfig::adapt_nis`]), so fast moves are
+//!    followed without lag while steady motion is smoothed fully; the output landmarks are the
+//!    filtered state's shape.
 //!
 //! With `kalman: false` ([`TrackerConfig::per_frame`]) every frame is detected afresh and the ERT runs in
 //! the detector's box, as dlib's usual per-frame pipeline does — the baseline [`jitter`] compares with.
 //!
 //! Measured (`mpeg4face track VIDEO --jitter-report`, release build, 2-core machine shared with other
-//! jobs; jitter in % of the outer-eye-corner distance, Kalman / per-frame detection + ERT):
-//! carphone.mp4 (176×144, 120 frames) 2.25 / 6.06 (ratio 0.37), every frame tracked, one detection,
-//! no loss, 272 fps end to end vs 86 fps per-frame; on the LivePortrait clips the ratio is 0.35–0.55 on
-//! d0, d3, d10, d13, d14, d18, d19, d20, 0.89 on d11 and 0.92 on d12 (fast motion; 4 losses, all
-//! recovered in the same frame). The Kalman output stays within 3.9% IOD (mean) of per-frame ERT on
-//! carphone (test `holds_the_face_on_carphone_and_is_steadier_than_per_frame`). Noise levels were
-//! chosen by the sweep `cargo test -p track --release --test tracker -- --ignored sweep --nocapture`.
+//! jobs; jitter in % of the outer-eye-corner distance, Kalman / per-frame detection + ERT), before the
+//! adaptive update and refinement pass: carphone.mp4 (176×144, 120 frames) 2.25 / 6.06 (ratio 0.37),
+//! one detection, no loss; LivePortrait 0.35–0.55 on d0, d3, d10, d13, d14, d18, d19, d20, 0.89 on d11
+//! and 0.92 on d12. On d12 (fast head shakes) that tracker drifted off the face for dozens of frames
+//! with confidence ≈ 0.7 (mean distance from per-frame ERT 58.6% of the IOD). With the adaptive update
+//! (gate 4) and the refinement pass (shift 0.05), sweep `cargo test -p track --release --test tracker
+//! -- --ignored sweep_adaptive --nocapture`: d12 distance 7.7% (ratio 0.98, 10 losses all recovered in
+//! the same frame), d11 distance 2.81% → 1.71% (ratio 0.87), carphone ratio 0.42 (distance 3.73%), d0
+//! 0.40, d3 0.37. The two fast clips stay above the 0.5: their per-frame jitter is mostly the
+//! real acceleration of the head (on LFPW faces moved with known landmarks — test
+//! `moving_lfpw_faces_no_lag_and_steadier` — the true motion's second difference is 2.7% IOD against
+//! per-frame 2.9%), which a smoother cannot remove without lag. On that synthetic fast motion the
+//! tracker's NME is 2.30% against per-frame 1.88% (it was 23.5% with the plain update, which lagged
+//! and then lost the face), and the jitter of its error is 0.95× per-frame's.
 //!
 //! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
 //! irises, iris_radii, box, confidence}]}`); the irises are located in each frame from its output
