@@ -105,3 +105,24 @@ fn measure_rescue_on_folder() {
     let r = track::detect::eval::detection_rate(&dir, &mut d, MatchRule::default(), None).unwrap();
     println!("{r}");
 }
+
+/// The rescue stage finds a face the plain chain misses (another face beside it is found instead) and
+/// puts no box on two frames of the no-face title clip.
+#[test]
+fn rescues_a_missed_face_and_adds_no_false_box() {
+    let mut d = RescueDetector::standard().unwrap();
+    let item = annotated_images(&data().join("landmarks/lfpw-train"), None)
+        .unwrap()
+        .into_iter()
+        .find(|i| i.image.ends_with("image_0473.jpg"))
+        .unwrap();
+    let truth = points_bbox(&item.points).unwrap();
+    let grey = to_grey(&image::open(&item.image).unwrap().to_rgb8());
+    let faces = d.detect(&grey);
+    assert!(faces.iter().any(|f| MatchRule::default().matches(&f.face, &truth)), "{faces:?}");
+    let reader = VideoReader::open(data().join("video/py-feat/no_face.mp4")).unwrap();
+    for f in reader.skip(20).take(2) {
+        let f = f.unwrap();
+        assert!(d.detect(&to_grey(&f.image)).is_empty(), "frame {}", f.index);
+    }
+}
