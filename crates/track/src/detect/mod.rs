@@ -39,9 +39,11 @@
 //! --release --test rescue -- --ignored measure_rescue --nocapture`. The 3 LFPW faces still missed are a
 //! painted, strongly shadowed face (image_0284), a heavily bearded face in a poster (image_0370) and a
 //! grey close-up under a cap (image_0399): candidates exist but their aligned scores stay below the
-//! gate. Its cost: when the chain finds a face, one more padded view (≈ +0.2–1 s on a 400×600 image,
-//! loaded machine); on a frame with no face every view, ≈ 2.1–2.7 s per 960×540 frame (loaded 2-core
-//! machine) — so it is for still images and (re)acquisition, not for every frame of a video without a
+//! gate. Its cost, measured in that run on a heavily loaded 2-core machine: 1.4 s per LFPW image on
+//! average (the chain alone 0.19 s in an earlier, less loaded run: the padded view is searched on every
+//! image, for faces beside the chain's), and 4.6–6.5 s per 960×540 frame without a face (every view
+//! searched; 2.1–2.7 s in the less loaded run) — so it is for still images and (re)acquisition, not for
+//! every frame of a video without a
 //! face; the tracker keeps the SeetaFace → Haar chain. Time per detection of the chain (criterion, `cargo bench -p track --bench detect`, loaded
 //! 2-core machine): SeetaFace 12 ms on a 176×144 frame and 173 ms on a 412×600 image; Haar 25 ms
 //! and 369 ms.
