@@ -37,13 +37,18 @@
 //! with confidence ≈ 0.7 (mean distance from per-frame ERT 58.6% of the IOD). With the adaptive update
 //! (gate 4) and the refinement pass (shift 0.05), sweep `cargo test -p track --release --test tracker
 //! -- --ignored sweep_adaptive --nocapture`: d12 distance 7.7% (ratio 0.98, 10 losses all recovered in
-//! the same frame), d11 distance 2.81% → 1.71% (ratio 0.87), carphone ratio 0.42 (distance 3.73%), d0
-//! 0.40, d3 0.37. The two fast clips stay above the 0.5: their per-frame jitter is mostly the
-//! real acceleration of the head (on LFPW faces moved with known landmarks — test
-//! `moving_lfpw_faces_no_lag_and_steadier` — the true motion's second difference is 2.7% IOD against
-//! per-frame 2.9%), which a smoother cannot remove without lag. On that synthetic fast motion the
-//! tracker's NME is 2.30% against per-frame 1.88% (it was 23.5% with the plain update, which lagged
-//! and then lost the face), and the jitter of its error is 0.95× per-frame's.
+//! the same frame), d11 distance 2.81% → 1.71% (ratio 0.87). Jitter ratios with these defaults
+//! (`--jitter-report`): carphone 0.42, d0 0.40, d3 0.37, d10 0.60, d11 0.87, d12 0.98, d13 0.52, d14
+//! 0.59, d18 0.35, d19 0.44, d20 0.56 — the adaptive update costs 0.04–0.08 of ratio on d10, d14, d20
+//! against the plain update (0.52, 0.54, 0.52 with the refinement pass alone) but halves the lag error
+//! on fast motion (below). Known fragility: the gate/shift pairs (4, 0.1) and (9, 0.05) let the track
+//! drift on carphone (distance 21%); (4, 0.05) does not, on any of the clips above.
+//! The two fast clips stay far above the 0.5; likely (not shown on them: there is no annotated
+//! video) because their per-frame jitter is mostly the real acceleration of the head, as on LFPW faces
+//! moved with known landmarks (test `moving_lfpw_faces_no_lag_and_steadier`: the true motion's second
+//! difference is 2.7% IOD against per-frame 2.9%), which a smoother cannot remove without lag. On that
+//! synthetic fast motion the tracker's NME is 2.30% against per-frame 1.88% (4.02% with the plain
+//! update and the refinement pass), and the jitter of its error is 0.95× per-frame's.
 //!
 //! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
 //! irises, iris_radii, box, confidence}]}`); the irises are located in each frame from its output
