@@ -32,9 +32,19 @@
 //! | SeetaFace 1.5, then Haar when Seeta finds nothing ([`FallbackDetector`]) | 796 (98.88%) | 3/4 | 0 |
 //! | dlib HOG ([`hog::HogDetector`], dlib's default threshold) | 758 (94.16%) | 3/4 | 0 |
 //! | SeetaFace, then HOG, then Haar | 798 (99.13%) | — | 0 (each alone finds none) |
+//! | that chain, then the rescue stage ([`rescue::RescueDetector::standard`]) | 802 (99.63%) | 4/4 | 0 |
 //!
-//! The target of 99.5% is not reached: the misses are faces cut by the image border, dark or
-//! strongly turned. Time per detection (criterion, `cargo bench -p track --bench detect`, loaded
+//! The rescue stage (lower thresholds on padded, upsampled and ±25°-rotated views, each candidate
+//! verified by the landmark fit, see [`rescue`]) reaches the 99.5%: `cargo test -p track
+//! --release --test rescue -- --ignored measure_rescue --nocapture`. The 3 LFPW faces still missed are a
+//! painted, strongly shadowed face (image_0284), a heavily bearded face in a poster (image_0370) and a
+//! grey close-up under a cap (image_0399): candidates exist but their aligned scores stay below the
+//! gate. Its cost, measured in that run on a heavily loaded 2-core machine: 1.4 s per LFPW image on
+//! average (the chain alone 0.19 s in an earlier, less loaded run: the padded view is searched on every
+//! image, for faces beside the chain's), and 4.6–6.5 s per 960×540 frame without a face (every view
+//! searched; 2.1–2.7 s in the less loaded run) — so it is for still images and (re)acquisition, not for
+//! every frame of a video without a
+//! face; the tracker keeps the SeetaFace → Haar chain. Time per detection of the chain (criterion, `cargo bench -p track --bench detect`, loaded
 //! 2-core machine): SeetaFace 12 ms on a 176×144 frame and 173 ms on a 412×600 image; Haar 25 ms
 //! and 369 ms.
 
@@ -43,6 +53,7 @@ pub mod eval;
 pub mod haar;
 pub mod hog;
 pub mod photo;
+pub mod rescue;
 pub mod seeta;
 
 use image::GrayImage;
