@@ -114,6 +114,21 @@ pub struct Mapped {
     pub decoder: String,
     /// Viterbi state per frame (`None` without landmarks or for decoders without states).
     pub states: Vec<Option<usize>>,
+    /// Runs of frames without a usable face whose FAPs the HMM bridged (`[first, last]`).
+    pub bridged: Vec<[usize; 2]>,
+    /// Runs of frames left without FAP values (no usable face, not bridged).
+    pub unmapped: Vec<[usize; 2]>,
+}
+
+/// What frames without landmarks (or whose pose cannot be fitted) get.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gaps {
+    /// No FAP values: the frame is marked as unmapped.
+    Mark,
+    /// Interior gaps of up to `max_frames` get the HMM's expectation given the tracked frames on
+    /// both sides (forward–backward over the whole track, [`Mapper::gap_expectation`]), shifted to
+    /// meet the decoded FAPs at both edges; longer gaps and gaps at either end are marked.
+    Bridge { max_frames: usize },
 }
 
 fn gaussian_smooth(m: &DMatrix<f64>, sigma: f64) -> DMatrix<f64> {
@@ -267,19 +282,47 @@ impl TrackMapper {
         self.map_landmarks(&frames, track.fps as f32, neutral)
     }
 
-    /// [`TrackMapper::map_track`] on bare landmark frames (68 points each, pixels).
+    /// [`TrackMapper::map_track`] on bare landmark frames (68 points each, pixels); frames without
+    /// landmarks stay empty ([`Gaps::Mark`]).
     pub fn map_landmarks(
         &self,
         frames: &[Option<&[Point2]>],
         fps: f32,
         neutral: Option<usize>,
     ) -> Result<Mapped, LearnError> {
+        self.map_landmarks_with(frames, fps, neutral, Gaps::Mark)
+    }
+
+    /// [`TrackMapper::map_landmarks`] with a choice of what frames without landmarks get.
+    /// Non-finite landmarks are an error naming the frame (a tracker writes `null` landmarks for a
+    /// lost face, never NaN coordinates).
+    pub fn map_landmarks_with(
+        &self,
+        frames: &[Option<&[Point2]>],
+        fps: f32,
+        neutral: Option<usize>,
+        gaps: Gaps,
+    ) -> Result<Mapped, LearnError> {
         for (i, f) in frames.iter().enumerate() {
             if let Some(p) = f {
                 if p.len() != 68 {
                     return Err(LearnError::Track(format!("frame {i}: {} landmarks, expected 68", p.len())));
                 }
+                if let Some(k) = p.iter().position(|q| !(q[0].is_finite() && q[1].is_finite())) {
+                    return Err(LearnError::Track(format!(
+                        "frame {i}: landmark {k} is ({}, {}), expected finite pixel coordinates",
+                        p[k][0], p[k][1]
+                    )));
+                }
             }
+        }
+        let tracked = frames.iter().filter(|f| f.is_some()).count();
+        if frames.len() < 2 || tracked < 2 {
+            return Err(LearnError::Track(format!(
+                "{} frame(s), {tracked} with a face: mapping needs at least 2 frames with a face (the neutral \
+                 frame and a frame to map)",
+                frames.len()
+            )));
         }
         let neutral_frame = match neutral {
             Some(n) => n,
@@ -294,12 +337,14 @@ impl TrackMapper {
         };
         let phi = track_phi(frames, neutral_frame).map_err(LearnError::Track)?;
         let d = TRACK_PHI_LEN;
+        let f = self.faps.len();
         let anchor: Option<Vec<f64>> = self.post.anchor_neutral.then(|| {
             let (z, _) = self.mapper.run(self.decoder, &DMatrix::zeros(1, d));
             z.row(0).iter().copied().collect()
         });
-        let mut faps = FapSequence::new(format!("mapped-{}", self.decoder), fps);
-        faps.frames = vec![FapFrame::default(); frames.len()];
+        let gain = |c: usize| self.post.gains.get(c).copied().unwrap_or(1.0);
+        // Post-processed FAPs per frame (FAP units, before clamping), `None` where Φ is missing.
+        let mut out: Vec<Option<Vec<f64>>> = vec![None; frames.len()];
         let mut states = vec![None; frames.len()];
         let mut t = 0;
         while t < phi.len() {
@@ -320,24 +365,88 @@ impl TrackMapper {
                     }
                 }
             }
-            let mut z = gaussian_smooth(&z, self.post.smooth_sigma_frames);
-            for (c, g) in self.post.gains.iter().enumerate().take(z.ncols()) {
-                z.column_mut(c).scale_mut(*g);
-            }
+            let z = gaussian_smooth(&z, self.post.smooth_sigma_frames);
             for r in 0..z.nrows() {
-                let frame = &mut faps.frames[start + r];
-                for (c, &n) in self.faps.iter().enumerate() {
-                    if self.unobservable.contains(&n) {
-                        continue;
-                    }
-                    let lim = fba::fap_def(n).and_then(|d| d.max_abs()).unwrap_or(f32::INFINITY);
-                    frame.set(n, (z[(r, c)] as f32).clamp(-lim, lim).round());
-                }
+                out[start + r] = Some((0..f).map(|c| gain(c) * z[(r, c)]).collect());
                 states[start + r] = path.as_ref().map(|p| p[r]);
             }
         }
-        Ok(Mapped { faps, neutral_frame, decoder: self.decoder.to_string(), states })
+        // Frames without Φ: bridged by the HMM (interior gaps up to the limit) or left empty.
+        let mut bridged = Vec::new();
+        if let Gaps::Bridge { max_frames } = gaps {
+            let runs = untracked_runs(&phi);
+            let interior: Vec<[usize; 2]> = runs
+                .into_iter()
+                .filter(|&[a, b]| a > 0 && b + 1 < phi.len() && b + 1 - a <= max_frames)
+                .collect();
+            if !interior.is_empty() {
+                let e = self.mapper.gap_expectation(&phi);
+                for [a, b] in interior {
+                    let (before, after) = (a - 1, b + 1);
+                    let (ya, yb) = (out[before].clone(), out[after].clone());
+                    let (Some(ya), Some(yb)) = (ya, yb) else { continue };
+                    let span = (after - before) as f64;
+                    for u in a..=b {
+                        let w = (u - before) as f64 / span;
+                        out[u] = Some(
+                            (0..f)
+                                .map(|c| {
+                                    let g = gain(c);
+                                    g * e[(u, c)]
+                                        + (1.0 - w) * (ya[c] - g * e[(before, c)])
+                                        + w * (yb[c] - g * e[(after, c)])
+                                })
+                                .collect(),
+                        );
+                        bridged.push(u);
+                    }
+                }
+            }
+        }
+        let mut faps = FapSequence::new(format!("mapped-{}", self.decoder), fps);
+        faps.frames = vec![FapFrame::default(); frames.len()];
+        let mut unmapped = Vec::new();
+        for (u, row) in out.iter().enumerate() {
+            let Some(row) = row else {
+                unmapped.push(u);
+                continue;
+            };
+            let frame = &mut faps.frames[u];
+            for (c, &n) in self.faps.iter().enumerate() {
+                if self.unobservable.contains(&n) {
+                    continue;
+                }
+                let lim = fba::fap_def(n).and_then(|d| d.max_abs()).unwrap_or(f32::INFINITY);
+                frame.set(n, (row[c] as f32).clamp(-lim, lim).round());
+            }
+        }
+        Ok(Mapped {
+            faps,
+            neutral_frame,
+            decoder: self.decoder.to_string(),
+            states,
+            bridged: runs_of(&bridged),
+            unmapped: runs_of(&unmapped),
+        })
     }
+}
+
+/// Runs of frames without Φ, `[first, last]` inclusive.
+fn untracked_runs(phi: &[Option<Vec<f64>>]) -> Vec<[usize; 2]> {
+    let idx: Vec<usize> = (0..phi.len()).filter(|&t| phi[t].is_none()).collect();
+    runs_of(&idx)
+}
+
+/// Sorted frame indices as runs `[first, last]`.
+fn runs_of(idx: &[usize]) -> Vec<[usize; 2]> {
+    let mut out: Vec<[usize; 2]> = Vec::new();
+    for &i in idx {
+        match out.last_mut() {
+            Some(r) if r[1] + 1 == i => r[1] = i,
+            _ => out.push([i, i]),
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -465,8 +574,75 @@ mod tests {
         let e = tm.map_landmarks(&[Some(&pts)], 25.0, None).unwrap_err().to_string();
         assert!(e.contains("frame 0") && e.contains("68"), "{e}");
         let e = tm.map_landmarks(&[None, None], 25.0, None).unwrap_err().to_string();
-        assert!(e.contains("no frame"), "{e}");
-        let e = tm.map_landmarks(&[None], 25.0, Some(3)).unwrap_err().to_string();
+        assert!(e.contains("0 with a face") && e.contains("at least 2"), "{e}");
+        let face = view_of_neutral();
+        let e = tm.map_landmarks(&[Some(&face)], 25.0, None).unwrap_err().to_string();
+        assert!(e.contains("1 frame(s)"), "{e}");
+        let e = tm.map_landmarks(&[Some(&face), Some(&face)], 25.0, Some(3)).unwrap_err().to_string();
         assert!(e.contains("neutral frame 3"), "{e}");
+        let mut nan = face.clone();
+        nan[30] = [f32::NAN, 4.0];
+        let e = tm.map_landmarks(&[Some(&face), Some(&nan)], 25.0, None).unwrap_err().to_string();
+        assert!(e.contains("frame 1") && e.contains("landmark 30") && e.contains("finite"), "{e}");
+    }
+
+    /// The generic landmark face seen frontally, in pixels.
+    fn view_of_neutral() -> Vec<Point2> {
+        recon::FaceModel3d::default_face()
+            .points
+            .iter()
+            .map(|p| [(320.0 + 2.0 * p.x) as f32, (240.0 - 2.0 * p.y) as f32])
+            .collect()
+    }
+
+    #[test]
+    fn gaps_are_marked_or_bridged_by_the_hmm_never_filled_silently() {
+        let tm = TrackMapper::builtin().unwrap();
+        let perf = neutral_start(&generate(&PerformanceSpec { seconds: 4.0, seed: 4242, ..Default::default() }));
+        let view = View {
+            focal_px: 900.0,
+            eye_distance_px: 100.0,
+            yaw_deg: 12.0,
+            pitch_deg: -5.0,
+            shape_scale: [0.97, 1.04, 1.0],
+            noise_px: 1.25,
+        };
+        let subject = Subject::james(&data()).unwrap();
+        let lms: Vec<Vec<Point2>> = subject.observe(&perf, &view, 5).into_iter().map(|mut l| {
+            l.truncate(68);
+            l
+        }).collect();
+        let mut frames: Vec<Option<&[Point2]>> = lms.iter().map(|l| Some(l.as_slice())).collect();
+        let (a, b) = (40, 45);
+        for f in &mut frames[a..=b] {
+            *f = None;
+        }
+        frames[0] = None;
+        let last = frames.len() - 1;
+        frames[last] = None;
+        let full: Vec<Option<&[Point2]>> = lms.iter().map(|l| Some(l.as_slice())).collect();
+        let reference = tm.map_landmarks(&full, 25.0, Some(1)).unwrap();
+
+        let marked = tm.map_landmarks(&frames, 25.0, Some(1)).unwrap();
+        assert_eq!(marked.unmapped, vec![[0, 0], [a, b], [last, last]]);
+        assert!(marked.bridged.is_empty());
+        assert!((a..=b).all(|t| marked.faps.frames[t].present().count() == 0));
+
+        let bridged = tm.map_landmarks_with(&frames, 25.0, Some(1), Gaps::Bridge { max_frames: 10 }).unwrap();
+        assert_eq!(bridged.bridged, vec![[a, b]]);
+        assert_eq!(bridged.unmapped, vec![[0, 0], [last, last]], "gaps at the ends are not bridged");
+        assert_eq!(bridged.faps.frames[a + 2].present().count(), 47);
+        // The bridge meets the decoded frames and stays nearer the frames it replaces than the
+        // neutral face does (open_jaw, head yaw).
+        for fap in [3u8, 49] {
+            let err = |m: &Mapped| -> f64 {
+                (a..=b).map(|t| (m.faps.frames[t].get(fap).unwrap_or(0.0) - reference.faps.frames[t].get(fap).unwrap()).abs() as f64).sum()
+            };
+            let zero: f64 = (a..=b).map(|t| reference.faps.frames[t].get(fap).unwrap().abs() as f64).sum();
+            println!("FAP {fap}: bridge error {:.0}, neutral {zero:.0}", err(&bridged));
+            assert!(err(&bridged) <= zero.max(1.0), "FAP {fap}: {} vs {zero}", err(&bridged));
+        }
+        let short = tm.map_landmarks_with(&frames, 25.0, Some(1), Gaps::Bridge { max_frames: 5 }).unwrap();
+        assert!(short.bridged.is_empty() && short.unmapped.contains(&[a, b]), "a gap longer than the limit is marked");
     }
 }

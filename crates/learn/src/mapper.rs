@@ -373,6 +373,40 @@ impl Mapper {
         Decoded { hybrid: self.unstandardise(&hybrid), paper: self.unstandardise(&paper), states }
     }
 
+    /// The HMM's expectation of Ψ (T × F, FAP units) over a whole track whose frames may lack Φ
+    /// (`None`): tracked frames score the states by their MLPs, untracked ones are uninformative
+    /// (log-score 0), and forward–backward carries the context of both sides across the gap, so a
+    /// gap's frames get Σ_s P(s_t = s | the tracked frames) · mean_s. Used to bridge short gaps;
+    /// the global columns (head pose) are not modelled by the states and come out as their mean.
+    pub fn gap_expectation(&self, phi: &[Option<Vec<f64>>]) -> DMatrix<f64> {
+        let s_n = self.state_mlps.len();
+        let d = self.phi_mean.len();
+        let mut logb = DMatrix::zeros(phi.len(), s_n);
+        let rows: Vec<usize> = (0..phi.len()).filter(|&t| phi[t].is_some()).collect();
+        if !rows.is_empty() {
+            let m = DMatrix::from_fn(rows.len(), d, |r, c| phi[rows[r]].as_ref().map_or(0.0, |v| v[c]));
+            let scores = self.hybrid_scores(&self.project(&m));
+            for (r, &t) in rows.iter().enumerate() {
+                logb.row_mut(t).copy_from(&scores.row(r));
+            }
+        }
+        let gamma = posteriors(&self.hmm.log_start, &self.hmm.log_trans, &logb);
+        let f = self.psi_mean.len();
+        let mut z = DMatrix::zeros(phi.len(), f);
+        for t in 0..phi.len() {
+            for s in 0..s_n {
+                let g = gamma[(t, s)];
+                for c in 0..f {
+                    z[(t, c)] += g * self.hmm.means[s][c];
+                }
+            }
+        }
+        for &c in &self.global_columns {
+            z.column_mut(c).fill(0.0);
+        }
+        self.unstandardise(&z)
+    }
+
     /// Baseline: one ridge regression for every frame.
     pub fn predict_ridge(&self, phi: &DMatrix<f64>) -> DMatrix<f64> {
         let x = self.project(phi);
