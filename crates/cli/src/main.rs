@@ -11,6 +11,7 @@ mod cmd_eval;
 mod cmd_extract;
 mod cmd_fap;
 mod cmd_learn;
+mod cmd_map;
 mod cmd_personalize;
 mod cmd_run;
 mod cmd_selftest;
@@ -70,6 +71,8 @@ enum Command {
     Synth(cmd_learn::SynthArgs),
     /// Train the camera-free landmark → FAP mapper (ISODATA, HMM, per-state MLP) with a report.
     TrainMapper(cmd_learn::TrainMapperArgs),
+    /// Landmark track JSON → FAPs by the learned mapper (gaps bridged by the HMM or marked).
+    Map(cmd_map::MapArgs),
     /// Learn the enhanced ASM (shape PCA + profile models) from a folder of images with .pts files.
     TrainAsm(cmd_asm::TrainAsmArgs),
     /// Speed measurements against peers in the same run.
@@ -92,6 +95,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::TrainShapePca(a) => cmd_track::run_train(&a),
         Command::Synth(a) => cmd_learn::run_synth(&a),
         Command::TrainMapper(a) => cmd_learn::run_train(&a),
+        Command::Map(a) => cmd_map::run_map(&a),
         Command::Personalize(a) => cmd_personalize::run(&a),
         Command::TrainAsm(a) => cmd_asm::run_train(&a),
         Command::Bench(c) => cmd_bench_track::run(&c),
