@@ -170,6 +170,16 @@ pub struct TrainMapperArgs {
     /// Hold out every recording of this subject instead (leave-one-subject-out).
     #[arg(long)]
     pub holdout_subject: Option<String>,
+    /// Leave this subject out of training and validation altogether (leave-one-subject-out: score
+    /// it with --test on a corpus that has it).
+    #[arg(long)]
+    pub exclude_subject: Option<String>,
+    /// Corpora (from `mpeg4face synth` with another seed) to score the trained mapper on, never used
+    /// for any choice: every decoder, the shipped post-processing and "stay neutral", on all their
+    /// recordings, on the synthetic performances (other sequences), on the Xface streams (the same
+    /// sequences as in training, other cameras and shapes) and per subject. Repeatable.
+    #[arg(long)]
+    pub test: Vec<PathBuf>,
     /// After choosing the decoder on the held-out part, retrain on every recording.
     #[arg(long)]
     pub final_all: bool,
@@ -238,29 +248,91 @@ const GROUPS: [(u8, &str); 6] = [
     (7, "head"),
 ];
 
-fn print_scores(scores: &[HeldoutScore], zero: Option<&HeldoutScore>) {
-    print!("{:<14}{:>7}{:>12}", "decoder", "nMAE", "transl MAE");
+fn print_scores(scores: &[(String, HeldoutScore)]) {
+    print!("{:<22}{:>9}{:>12}{:>7}", "decoder", "err/true", "transl MAE", "nMAE");
     for (_, g) in GROUPS {
-        print!("{:>21}", g);
+        print!("{:>22}", g);
     }
     println!();
-    let rows = scores.iter().map(|s| (s.decoder.name(), s)).chain(zero.map(|z| ("all-zero", z)));
-    for (name, s) in rows {
-        print!("{:<14}{:>7.3}{:>12.1}", name, s.nmae, s.mae_translation);
+    for (name, s) in scores {
+        print!("{:<22}{:>9.3}{:>12.1}{:>7.3}", name, s.rel_rms, s.mae_translation, s.nmae);
         for (g, _) in GROUPS {
             let v = s.mae_by_group.iter().find(|x| x.0 == g).map_or(f64::NAN, |x| x.1);
+            let r = s.rel_rms_by_group.iter().find(|x| x.0 == g).map_or(f64::NAN, |x| x.1);
             if g == 7 {
-                print!("{:>21}", format!("{:.2}°", s.head_degrees));
+                print!("{:>22}", format!("{:.2}° ({r:.2})", s.head_degrees));
             } else {
-                print!("{:>21}", format!("{v:.1} ({:.1}%)", v / 1024.0 * 100.0));
+                print!("{:>22}", format!("{v:.1} ({r:.2})"));
             }
         }
         println!();
     }
 }
 
+/// One test split's scores: every decoder with its best held-out post-processing (no gains), the
+/// shipped mapper, and "stay neutral".
+#[derive(Serialize, Debug)]
+struct TestSplit {
+    corpus: String,
+    split: String,
+    recordings: usize,
+    frames: usize,
+    scores: Vec<(String, HeldoutScore)>,
+}
+
+fn test_splits(
+    tm: &learn::TrackMapper,
+    variants: &[(learn::mapper::Decoder, learn::apply::PostProcess, HeldoutScore)],
+    dir: &Path,
+) -> anyhow::Result<Vec<TestSplit>> {
+    let recs = load_corpus(dir)?;
+    let mut splits: Vec<(String, Vec<Recording>)> = vec![
+        ("all".into(), recs.clone()),
+        ("other sequences (synthetic)".into(), recs.iter().filter(|r| r.name.starts_with("synth")).cloned().collect()),
+        (
+            "same Xface sequences, other cameras".into(),
+            recs.iter().filter(|r| r.name.starts_with("xface")).cloned().collect(),
+        ),
+    ];
+    let mut subjects: Vec<String> = recs.iter().map(|r| r.subject.clone()).collect();
+    subjects.sort();
+    subjects.dedup();
+    for s in subjects {
+        splits.push((format!("subject {s}"), recs.iter().filter(|r| r.subject == s).cloned().collect()));
+    }
+    let mut out = Vec::new();
+    for (name, rs) in splits.into_iter().filter(|s| !s.1.is_empty()) {
+        let mut scores = Vec::new();
+        for d in learn::mapper::Decoder::ALL {
+            let Some(best) = variants.iter().filter(|v| v.0 == d).min_by(|a, b| a.2.rel_rms.total_cmp(&b.2.rel_rms))
+            else {
+                continue;
+            };
+            let mut t = tm.clone();
+            t.decoder = d;
+            t.post = best.1.clone();
+            scores.push((d.name().to_string(), corpus::evaluate(&t, &rs)?));
+        }
+        scores.push((format!("shipped: {} + gains", tm.decoder), corpus::evaluate(tm, &rs)?));
+        let zero: Vec<_> =
+            rs.iter().map(|r| (nalgebra::DMatrix::zeros(r.faps.frames.len(), r.psi().ncols()), r.psi())).collect();
+        scores.push(("all-zero (neutral)".into(), corpus::score(tm.decoder, &zero)));
+        out.push(TestSplit {
+            corpus: dir.display().to_string(),
+            split: name,
+            recordings: rs.len(),
+            frames: rs.iter().map(|r| r.faps.frames.len()).sum(),
+            scores,
+        });
+    }
+    Ok(out)
+}
+
 pub fn run_train(a: &TrainMapperArgs) -> anyhow::Result<()> {
-    let recs = load_corpus(&a.data_dir)?;
+    let mut recs = load_corpus(&a.data_dir)?;
+    if let Some(s) = &a.exclude_subject {
+        recs.retain(|r| &r.subject != s);
+    }
     let (train, held): (Vec<Recording>, Vec<Recording>) = match &a.holdout_subject {
         Some(s) => recs.into_iter().partition(|r| &r.subject != s),
         None => {
@@ -315,11 +387,18 @@ pub fn run_train(a: &TrainMapperArgs) -> anyhow::Result<()> {
         println!("{:>6}{:>10}{:>14.4}{:>14.3}", r.expected, r.clusters, r.error_square, r.perplexity_heldout);
     }
     println!(
-        "\nHeld-out error per decoder (nMAE: MAE / SD of the true FAP, mean over FAPs; translations: MAE in \
-         FAP units = FAPU/1024, and in % of the FAPU distance; head: MAE in degrees; eyeball rotations \
-         23–26 are not output):"
+        "\nValidation error per decoder (err/true: RMS error / RMS of the true FAPs per group, mean over \
+         groups, all-zero = 1; transl MAE: mean absolute error over the translational FAPs, FAP units; per group: MAE in FAP \
+         units = FAPU/1024, head in degrees, (err/true); eyeball rotations 23–26 are not output):"
     );
-    print_scores(&rep.summary.heldout, rep.summary.heldout_all_zero.as_ref());
+    let named: Vec<(String, HeldoutScore)> = rep
+        .summary
+        .heldout
+        .iter()
+        .map(|s| (s.decoder.name().to_string(), s.clone()))
+        .chain(rep.summary.heldout_all_zero.clone().map(|z| ("all-zero (neutral)".to_string(), z)))
+        .collect();
+    print_scores(&named);
     println!(
         "\nchosen: {} (smoothing σ = {} frames, neutral anchoring {}, ridge λ per FAP, mean {:.0}); with per-FAP gains \
          (chosen on the same held-out recordings, {} of {} FAPs shrunk to 0):",
@@ -330,7 +409,7 @@ pub fn run_train(a: &TrainMapperArgs) -> anyhow::Result<()> {
         rep.post.gains.iter().filter(|g| **g == 0.0).count(),
         rep.post.gains.len()
     );
-    print_scores(std::slice::from_ref(&rep.chosen), None);
+    print_scores(&[(format!("{} + gains", tm.decoder), rep.chosen.clone())]);
     if a.final_all {
         let all: Vec<Recording> = train.iter().chain(&held).cloned().collect();
         let tr: Vec<_> = all.iter().map(|r| r.training_sequence()).collect::<Result<_, _>>()?;
@@ -343,10 +422,22 @@ pub fn run_train(a: &TrainMapperArgs) -> anyhow::Result<()> {
         tm.summary.perplexity_train = r2.perplexity_train;
         println!("retrained on all {} recordings: {} states", all.len(), r2.states);
     }
+    let mut tests = Vec::new();
+    for dir in &a.test {
+        for t in test_splits(&tm, &rep.variants, dir)? {
+            println!(
+                "\ntest corpus {} — {}: {} recordings, {} frames (never used for any choice):",
+                t.corpus, t.split, t.recordings, t.frames
+            );
+            print_scores(&t.scores);
+            tests.push(t);
+        }
+    }
     tm.save(&a.output)?;
     println!("wrote {}", a.output.display());
     if let Some(p) = &a.report {
-        fba::write_atomic(p, serde_json::to_string_pretty(&rep)?.as_bytes())?;
+        let v = serde_json::json!({ "training": rep, "test": tests });
+        fba::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes())?;
     }
     Ok(())
 }

@@ -25,7 +25,7 @@ use crate::mapper::{Decoder, Mapper, MapperConfig};
 /// The `format` field of a track-mapper file.
 pub const FORMAT: &str = "mpeg4face-track-mapper";
 /// Bumped whenever Φ, Ψ or the serialised mapper change meaning.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Eyeball rotations: not observable without irises.
 pub const UNOBSERVABLE: [u8; 4] = [23, 24, 25, 26];
@@ -37,7 +37,16 @@ const BUILTIN: &[u8] = include_bytes!("../models/track-mapper.json");
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HeldoutScore {
     pub decoder: Decoder,
-    /// Mean over FAPs of MAE / standard deviation of the true FAP: the decoder is chosen on this.
+    /// Error relative to the motion, mean over FAP groups of RMS(error) / RMS(true FAP) on the FAPs
+    /// that move: "stay neutral" scores exactly 1 and a perfect decoder 0 (`mpeg4face selftest`'s
+    /// err/true). Decoder, ridge λ, smoothing and gains are chosen on this.
+    #[serde(default)]
+    pub rel_rms: f64,
+    /// The same per group: (group, RMS error / RMS truth).
+    #[serde(default)]
+    pub rel_rms_by_group: Vec<(u8, f64)>,
+    /// Mean over FAPs of MAE / standard deviation of the true FAP (earlier selection metric; it
+    /// favours "stay neutral" on FAPs that are zero most of the time, see the crate README).
     pub nmae: f64,
     /// Mean absolute error of the translational FAPs (FAP units: FAPU / 1024).
     pub mae_translation: f64,
@@ -222,6 +231,12 @@ impl TrackMapper {
             (m.phi_pca.ncols() == TRACK_PHI_LEN, "PCA basis does not match Φ".into()),
             (m.psi_mean.len() == f && m.psi_std.len() == f, format!("Ψ statistics do not have {f} FAPs")),
             (s > 0, "no states".into()),
+            (
+                m.mlp_dims >= 1
+                    && m.mlp_dims <= k
+                    && m.state_mlps.iter().all(|n| n.n_in == m.mlp_dims && n.n_out == 1),
+                format!("state MLPs do not take {} PCA coordinates", m.mlp_dims),
+            ),
             (
                 m.state_mlps.len() == s
                     && m.state_regressions.len() == s
@@ -508,25 +523,42 @@ mod tests {
             .filter(|&t| !(49..=51).contains(&t))
             .map(|t| (pred[(t + 1, 0)] - 2.0 * pred[(t, 0)] + pred[(t - 1, 0)]).abs())
             .fold(0.0f64, f64::max);
+        let eyelids = |x: &HeldoutScore| x.rel_rms_by_group.iter().find(|g| g.0 == 3).map_or(1.0, |g| g.1);
+        let eyelid_mae = |x: &HeldoutScore| x.mae_by_group.iter().find(|g| g.0 == 3).map_or(0.0, |g| g.1);
         println!(
-            "translations MAE {:.1} FAP units (all-zero {:.1}), head {:.2}° (all-zero {:.2}°), nMAE {:.3}, \
+            "translations MAE {:.1} FAP units (all-zero {:.1}), head {:.2}° (all-zero {:.2}°), err/true {:.3}, \
+             eyelids err/true {:.2} MAE {:.1} (all-zero {:.1}), nMAE {:.3} (all-zero {:.3}), \
              neutral frame max |FAP| {neutral_max:.0}, largest open_jaw 2nd difference {jerk:.0}",
-            s.mae_translation, zero.mae_translation, s.head_degrees, zero.head_degrees, s.nmae
+            s.mae_translation,
+            zero.mae_translation,
+            s.head_degrees,
+            zero.head_degrees,
+            s.rel_rms,
+            eyelids(&s),
+            eyelid_mae(&s),
+            eyelid_mae(&zero),
+            s.nmae,
+            zero.nmae
         );
         assert!(s.mae_translation < GATE_TRANSLATION, "{s:?}");
         assert!(s.head_degrees < GATE_HEAD_DEGREES, "{s:?}");
         assert!(s.head_degrees < 0.5 * zero.head_degrees);
         assert!(s.mae_translation < zero.mae_translation, "worse than staying neutral: {s:?}");
-        assert!(s.nmae < GATE_NMAE && s.nmae < zero.nmae, "{s:?} vs all-zero {zero:?}");
+        assert!(s.rel_rms < GATE_REL_RMS, "{s:?}");
+        assert!(eyelids(&s) < GATE_EYELIDS_REL && eyelid_mae(&s) < eyelid_mae(&zero), "eyelids: {s:?}");
         assert!(neutral_max < GATE_NEUTRAL, "the neutral frame maps near zero: {neutral_max}");
         assert!(m.faps.frames[10].get(23).is_none(), "eyeball rotations are not output");
     }
 
-    // Gates: the built-in model's measured errors on this recording with margin (measured: 17.8
-    // FAP units, 0.72°, nMAE 0.310, neutral frame 846; all-zero: 19.1, 4.32°).
-    const GATE_TRANSLATION: f64 = 19.0;
-    const GATE_HEAD_DEGREES: f64 = 1.1;
-    const GATE_NMAE: f64 = 0.36;
+    // Gates: the built-in model's measured errors on this recording with margin (format 3,
+    // measured: 17.2 FAP units, 0.56°, err/true 0.453, eyelids err/true 0.52 and MAE 23.2; all-zero:
+    // 19.1, 4.32°, err/true 1, eyelid MAE 35.7). nMAE is not gated: this recording never moves the
+    // cheeks, their SD floors at 1 FAP unit and a 4.5-unit MAE there alone makes nMAE 2.7 (all-zero
+    // 0.34), see the crate README.
+    const GATE_TRANSLATION: f64 = 18.5;
+    const GATE_HEAD_DEGREES: f64 = 0.8;
+    const GATE_REL_RMS: f64 = 0.5;
+    const GATE_EYELIDS_REL: f64 = 0.65;
     const GATE_NEUTRAL: f64 = 1500.0;
 
     #[test]

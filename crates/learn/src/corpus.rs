@@ -246,12 +246,14 @@ pub fn score(decoder: Decoder, pairs: &[(DMatrix<f64>, DMatrix<f64>)]) -> Heldou
     let cols: Vec<usize> =
         (0..defs.len()).filter(|&c| !crate::apply::UNOBSERVABLE.contains(&defs[c].number)).collect();
     let f = defs.len();
-    let (mut abs, mut sum, mut sq) = (vec![0.0; f], vec![0.0; f], vec![0.0; f]);
+    let (mut abs, mut sum, mut sq, mut esq) = (vec![0.0; f], vec![0.0; f], vec![0.0; f], vec![0.0; f]);
     let mut n = 0usize;
     for (pred, truth) in pairs {
         for t in 0..truth.nrows() {
             for c in 0..f {
-                abs[c] += (pred[(t, c)] - truth[(t, c)]).abs();
+                let e = pred[(t, c)] - truth[(t, c)];
+                abs[c] += e.abs();
+                esq[c] += e * e;
                 sum[c] += truth[(t, c)];
                 sq[c] += truth[(t, c)] * truth[(t, c)];
             }
@@ -268,8 +270,20 @@ pub fn score(decoder: Decoder, pairs: &[(DMatrix<f64>, DMatrix<f64>)]) -> Heldou
     let mut groups: Vec<u8> = cols.iter().map(|&c| defs[c].group).collect();
     groups.sort();
     groups.dedup();
+    // RMS error over RMS truth per group, pooled over the group's FAPs that move.
+    let rel_rms_by_group: Vec<(u8, f64)> = groups
+        .iter()
+        .filter_map(|&g| {
+            let cs: Vec<usize> = cols.iter().copied().filter(|&c| defs[c].group == g && sq[c] > 0.0).collect();
+            let e: f64 = cs.iter().map(|&c| esq[c]).sum();
+            let t: f64 = cs.iter().map(|&c| sq[c]).sum();
+            (t > 0.0).then(|| (g, (e / t).sqrt()))
+        })
+        .collect();
     HeldoutScore {
         decoder,
+        rel_rms: rel_rms_by_group.iter().map(|x| x.1).sum::<f64>() / rel_rms_by_group.len().max(1) as f64,
+        rel_rms_by_group,
         nmae: cols.iter().map(|&c| mae[c] / sd[c]).sum::<f64>() / cols.len() as f64,
         mae_translation: mean_of(&translation),
         head_degrees: mean_of(&head) * 1e-5f64.to_degrees(),
@@ -304,7 +318,7 @@ pub fn predictions(tm: &TrackMapper, recs: &[Recording]) -> Result<Vec<PsiPair>,
 }
 
 /// Per-FAP gains tried.
-pub const GAINS: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
+pub const GAINS: [f64; 7] = [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5];
 
 /// Ψ columns of head pose (48–50) and eyeball rotations (23–26): the global columns of
 /// [`MapperConfig::global_columns`] when pose is separated from expression.
@@ -437,8 +451,8 @@ pub fn train_track_mapper(
     // The global regression's λ (it also gives every decoder the head pose), chosen on held-out data.
     let x_all = stack_rows(tr.iter().map(|s| tm.mapper.project(&s.phi)));
     let z_all = stack_rows(tr.iter().map(|s| tm.mapper.standardise_psi(&s.psi)));
-    // λ per FAP: each output row of the global regression from the λ whose held-out MAE on that
-    // FAP is lowest (head pose wants little shrinkage, barely visible FAPs a lot).
+    // λ per FAP: each output row of the global regression from the λ whose held-out squared error
+    // on that FAP is lowest (head pose wants little shrinkage, barely visible FAPs a lot).
     let f = paper_fap_numbers().len();
     let mut per_lambda = Vec::new();
     for lambda in RIDGE_LAMBDAS {
@@ -450,7 +464,7 @@ pub fn train_track_mapper(
             .map(|c| {
                 pairs
                     .iter()
-                    .map(|(p, t)| (0..t.nrows()).map(|r| (p[(r, c)] - t[(r, c)]).abs()).sum::<f64>())
+                    .map(|(p, t)| (0..t.nrows()).map(|r| (p[(r, c)] - t[(r, c)]).powi(2)).sum::<f64>())
                     .sum()
             })
             .collect();
@@ -477,7 +491,7 @@ pub fn train_track_mapper(
     }
     let best = variants
         .iter()
-        .min_by(|a, b| a.2.nmae.total_cmp(&b.2.nmae))
+        .min_by(|a, b| a.2.rel_rms.total_cmp(&b.2.rel_rms))
         .cloned()
         .ok_or_else(|| LearnError::Data("no held-out recordings".into()))?;
     tm.decoder = best.0;
@@ -490,7 +504,7 @@ pub fn train_track_mapper(
             let err = |g: f64| -> f64 {
                 pairs
                     .iter()
-                    .map(|(p, t)| (0..t.nrows()).map(|r| (g * p[(r, c)] - t[(r, c)]).abs()).sum::<f64>())
+                    .map(|(p, t)| (0..t.nrows()).map(|r| (g * p[(r, c)] - t[(r, c)]).powi(2)).sum::<f64>())
                     .sum()
             };
             GAINS.iter().copied().min_by(|a, b| err(*a).total_cmp(&err(*b))).unwrap_or(1.0)
@@ -517,7 +531,7 @@ pub fn train_track_mapper(
             variants
                 .iter()
                 .filter(|v| v.0 == *d)
-                .min_by(|a, b| a.2.nmae.total_cmp(&b.2.nmae))
+                .min_by(|a, b| a.2.rel_rms.total_cmp(&b.2.rel_rms))
                 .map(|v| v.2.clone())
         })
         .collect();

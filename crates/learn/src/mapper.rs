@@ -33,7 +33,13 @@ pub struct TrainingSequence {
 pub struct MapperConfig {
     pub isodata: IsodataParams,
     pub hidden: usize,
+    /// Whitened principal components of Φ kept for the regressions.
     pub pca_dims: usize,
+    /// The leading components of those the state MLPs take (0 = all): LM's (JᵀJ + μI) system
+    /// grows with the square of the MLP's parameters, the regressions need more components to see
+    /// small movements such as the eyelids'.
+    #[serde(default)]
+    pub mlp_dims: usize,
     pub em_iterations: usize,
     pub ridge_lambda: f64,
     /// Frames per state MLP (positives and as many negatives), to bound LM's cost.
@@ -52,7 +58,8 @@ impl Default for MapperConfig {
         MapperConfig {
             isodata: IsodataParams { max_factor: 1.1, ..Default::default() },
             hidden: 30,
-            pca_dims: 20,
+            pca_dims: 40,
+            mlp_dims: 20,
             em_iterations: 15,
             ridge_lambda: 1.0,
             mlp_samples: 600,
@@ -127,6 +134,8 @@ pub struct Mapper {
     /// See [`MapperConfig::global_columns`].
     #[serde(default)]
     pub global_columns: Vec<usize>,
+    /// Leading PCA coordinates the state MLPs take ([`MapperConfig::mlp_dims`]).
+    pub mlp_dims: usize,
 }
 
 /// Mapper outputs for one sequence by each decoder.
@@ -243,7 +252,9 @@ impl Mapper {
             state_regressions: vec![],
             global_regression: Linear { w: DMatrix::zeros(f, k + 1) },
             global_columns: cfg.global_columns.iter().copied().filter(|&c| c < f).collect(),
+            mlp_dims: if cfg.mlp_dims == 0 { k } else { cfg.mlp_dims.min(k) },
         };
+        let km = m.mlp_dims;
         let z_seqs: Vec<DMatrix<f64>> = seqs.iter().map(|s| m.standardise_psi(&s.psi)).collect();
         let x_seqs: Vec<DMatrix<f64>> = seqs.iter().map(|s| m.project(&s.phi)).collect();
         let z_all = stack(z_seqs.iter().cloned());
@@ -281,7 +292,7 @@ impl Mapper {
                 pos.truncate(half);
                 neg.truncate(cfg.mlp_samples - pos.len());
                 let idx: Vec<usize> = pos.iter().chain(&neg).copied().collect();
-                let x = DMatrix::from_fn(idx.len(), k, |r, c| x_all[(idx[r], c)]);
+                let x = DMatrix::from_fn(idx.len(), km, |r, c| x_all[(idx[r], c)]);
                 let t = DMatrix::from_fn(idx.len(), 1, |r, _| if path_all[idx[r]] == s { 1.0 } else { 0.0 });
                 let (net, rep) = Mlp::train_lm(
                     &x,
@@ -333,7 +344,7 @@ impl Mapper {
         let s_n = self.state_mlps.len();
         let mut out = DMatrix::zeros(x.nrows(), s_n);
         for t in 0..x.nrows() {
-            let row: Vec<f64> = x.row(t).iter().copied().collect();
+            let row: Vec<f64> = x.row(t).iter().take(self.mlp_dims).copied().collect();
             let scores: Vec<f64> =
                 self.state_mlps.iter().map(|m| m.predict(&row)[0].clamp(1e-3, 1.0)).collect();
             let z: f64 = scores.iter().sum();
