@@ -288,7 +288,10 @@ fn test_splits(
     let recs = load_corpus(dir)?;
     let mut splits: Vec<(String, Vec<Recording>)> = vec![
         ("all".into(), recs.clone()),
-        ("other sequences (synthetic)".into(), recs.iter().filter(|r| r.name.starts_with("synth")).cloned().collect()),
+        (
+            "other sequences (synthetic)".into(),
+            recs.iter().filter(|r| r.name.starts_with("synth")).cloned().collect(),
+        ),
         (
             "same Xface sequences, other cameras".into(),
             recs.iter().filter(|r| r.name.starts_with("xface")).cloned().collect(),
@@ -304,7 +307,8 @@ fn test_splits(
     for (name, rs) in splits.into_iter().filter(|s| !s.1.is_empty()) {
         let mut scores = Vec::new();
         for d in learn::mapper::Decoder::ALL {
-            let Some(best) = variants.iter().filter(|v| v.0 == d).min_by(|a, b| a.2.rel_rms.total_cmp(&b.2.rel_rms))
+            let Some(best) =
+                variants.iter().filter(|v| v.0 == d).min_by(|a, b| a.2.rel_rms.total_cmp(&b.2.rel_rms))
             else {
                 continue;
             };
@@ -314,8 +318,10 @@ fn test_splits(
             scores.push((d.name().to_string(), corpus::evaluate(&t, &rs)?));
         }
         scores.push((format!("shipped: {} + gains", tm.decoder), corpus::evaluate(tm, &rs)?));
-        let zero: Vec<_> =
-            rs.iter().map(|r| (nalgebra::DMatrix::zeros(r.faps.frames.len(), r.psi().ncols()), r.psi())).collect();
+        let zero: Vec<_> = rs
+            .iter()
+            .map(|r| (nalgebra::DMatrix::zeros(r.faps.frames.len(), r.psi().ncols()), r.psi()))
+            .collect();
         scores.push(("all-zero (neutral)".into(), corpus::score(tm.decoder, &zero)));
         out.push(TestSplit {
             corpus: dir.display().to_string(),

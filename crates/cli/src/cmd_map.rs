@@ -69,10 +69,9 @@ pub fn read_track(path: &Path) -> anyhow::Result<Track> {
     let text = std::fs::read_to_string(path).map_err(|e| user(format!("{}: {e}", path.display())))?;
     let v: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| user(format!("{}: not a track JSON: {e}", path.display())))?;
-    let frames = v
-        .get("frames")
-        .and_then(|f| f.as_array())
-        .ok_or_else(|| user(format!("{}: no \"frames\" array (is it a `mpeg4face track` file?)", path.display())))?;
+    let frames = v.get("frames").and_then(|f| f.as_array()).ok_or_else(|| {
+        user(format!("{}: no \"frames\" array (is it a `mpeg4face track` file?)", path.display()))
+    })?;
     for (i, f) in frames.iter().enumerate() {
         let Some(l) = f.get("landmarks").filter(|l| !l.is_null()) else { continue };
         let pts = l.as_array().ok_or_else(|| {
@@ -98,7 +97,11 @@ pub fn run_map(a: &MapArgs) -> anyhow::Result<()> {
         None => (learn::TrackMapper::builtin().context("loading the built-in mapper")?, "built-in".into()),
     };
     if !(track.fps.is_finite() && track.fps > 0.0) {
-        return Err(user(format!("{}: frame rate {} is not a positive number", a.track.display(), track.fps)));
+        return Err(user(format!(
+            "{}: frame rate {} is not a positive number",
+            a.track.display(),
+            track.fps
+        )));
     }
     let frames: Vec<Option<&[track::Point2]>> = track.frames.iter().map(|f| f.landmarks.as_deref()).collect();
     let gaps = match a.gaps {
@@ -132,8 +135,10 @@ pub fn run_map(a: &MapArgs) -> anyhow::Result<()> {
     } else {
         let runs = |r: &[[usize; 2]]| {
             let n: usize = r.iter().map(|x| x[1] + 1 - x[0]).sum();
-            let list: Vec<String> =
-                r.iter().map(|x| if x[0] == x[1] { format!("{}", x[0]) } else { format!("{}-{}", x[0], x[1]) }).collect();
+            let list: Vec<String> = r
+                .iter()
+                .map(|x| if x[0] == x[1] { format!("{}", x[0]) } else { format!("{}-{}", x[0], x[1]) })
+                .collect();
             if n == 0 {
                 "none".to_string()
             } else {

@@ -101,7 +101,9 @@ fn map_turns_a_real_track_into_faps_that_follow_the_mouth() {
     let jaw: Vec<f64> = seq.frames.iter().map(|f| f.get(3).unwrap() as f64).collect();
     let spread = jaw.iter().cloned().fold(f64::MIN, f64::max) - jaw.iter().cloned().fold(f64::MAX, f64::min);
     let r = correlation(&jaw, &gap);
-    println!("open_jaw vs tracked inner-lip gap: r = {r:.2}, open_jaw range {spread:.0}, neutral frame {neutral}");
+    println!(
+        "open_jaw vs tracked inner-lip gap: r = {r:.2}, open_jaw range {spread:.0}, neutral frame {neutral}"
+    );
     assert!(spread > 20.0, "open_jaw hardly moves on a talking face: {spread}");
     assert!(r > 0.5, "open_jaw does not follow the mouth: r = {r}");
 }
@@ -181,12 +183,18 @@ fn bad_tracks_and_mappers_are_clear_errors_and_write_nothing() {
     let mut nan = real.clone();
     nan["frames"][7]["landmarks"][30] = serde_json::json!([null, 55.0]);
     let p = write("nan.json", &nan);
-    fails(&["map", p.to_str().unwrap(), "-o", fap.to_str().unwrap()], &["nan.json", "frame 7", "landmark 30"]);
+    fails(
+        &["map", p.to_str().unwrap(), "-o", fap.to_str().unwrap()],
+        &["nan.json", "frame 7", "landmark 30"],
+    );
 
     let mut one = real.clone();
     one["frames"] = serde_json::json!([real["frames"][0].clone()]);
     let p = write("one.json", &one);
-    fails(&["map", p.to_str().unwrap(), "-o", fap.to_str().unwrap()], &["one.json", "1 frame(s)", "at least 2"]);
+    fails(
+        &["map", p.to_str().unwrap(), "-o", fap.to_str().unwrap()],
+        &["one.json", "1 frame(s)", "at least 2"],
+    );
 
     let p = write("notrack.json", &serde_json::json!({"hello": 1}));
     fails(&["map", p.to_str().unwrap(), "-o", fap.to_str().unwrap()], &["notrack.json", "frames"]);

@@ -32,7 +32,11 @@ fn bench(c: &mut Criterion) {
         eprintln!("skipped: the james scan is missing from {}", data().display());
         return;
     };
-    let perf = neutral_start(&generate(&PerformanceSpec { seconds: 10.0 - 0.04, seed: 31337, ..Default::default() }));
+    let perf = neutral_start(&generate(&PerformanceSpec {
+        seconds: 10.0 - 0.04,
+        seed: 31337,
+        ..Default::default()
+    }));
     let view = View {
         focal_px: 1000.0,
         eye_distance_px: 100.0,
@@ -55,7 +59,10 @@ fn bench(c: &mut Criterion) {
     let phi_rows = track_phi(&frames, 0).unwrap();
     let phi = DMatrix::from_fn(n, TRACK_PHI_LEN, |r, c| phi_rows[r].as_ref().unwrap()[c]);
     let states = tm.mapper.hmm.means.len();
-    eprintln!("{n} frames; built-in mapper: {states} states (ISODATA C = {}), shipped decoder {}", tm.config.isodata.expected, tm.decoder);
+    eprintln!(
+        "{n} frames; built-in mapper: {states} states (ISODATA C = {}), shipped decoder {}",
+        tm.config.isodata.expected, tm.decoder
+    );
 
     let mut g = c.benchmark_group("map");
     g.throughput(Throughput::Elements(n as u64));

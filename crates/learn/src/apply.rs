@@ -630,7 +630,8 @@ mod tests {
     #[test]
     fn gaps_are_marked_or_bridged_by_the_hmm_never_filled_silently() {
         let tm = TrackMapper::builtin().unwrap();
-        let perf = neutral_start(&generate(&PerformanceSpec { seconds: 4.0, seed: 4242, ..Default::default() }));
+        let perf =
+            neutral_start(&generate(&PerformanceSpec { seconds: 4.0, seed: 4242, ..Default::default() }));
         let view = View {
             focal_px: 900.0,
             eye_distance_px: 100.0,
@@ -640,10 +641,14 @@ mod tests {
             noise_px: 1.25,
         };
         let subject = Subject::james(&data()).unwrap();
-        let lms: Vec<Vec<Point2>> = subject.observe(&perf, &view, 5).into_iter().map(|mut l| {
-            l.truncate(68);
-            l
-        }).collect();
+        let lms: Vec<Vec<Point2>> = subject
+            .observe(&perf, &view, 5)
+            .into_iter()
+            .map(|mut l| {
+                l.truncate(68);
+                l
+            })
+            .collect();
         let mut frames: Vec<Option<&[Point2]>> = lms.iter().map(|l| Some(l.as_slice())).collect();
         let (a, b) = (40, 45);
         for f in &mut frames[a..=b] {
@@ -668,13 +673,22 @@ mod tests {
         // neutral face does (open_jaw, head yaw).
         for fap in [3u8, 49] {
             let err = |m: &Mapped| -> f64 {
-                (a..=b).map(|t| (m.faps.frames[t].get(fap).unwrap_or(0.0) - reference.faps.frames[t].get(fap).unwrap()).abs() as f64).sum()
+                (a..=b)
+                    .map(|t| {
+                        (m.faps.frames[t].get(fap).unwrap_or(0.0)
+                            - reference.faps.frames[t].get(fap).unwrap())
+                        .abs() as f64
+                    })
+                    .sum()
             };
             let zero: f64 = (a..=b).map(|t| reference.faps.frames[t].get(fap).unwrap().abs() as f64).sum();
             println!("FAP {fap}: bridge error {:.0}, neutral {zero:.0}", err(&bridged));
             assert!(err(&bridged) <= zero.max(1.0), "FAP {fap}: {} vs {zero}", err(&bridged));
         }
         let short = tm.map_landmarks_with(&frames, 25.0, Some(1), Gaps::Bridge { max_frames: 5 }).unwrap();
-        assert!(short.bridged.is_empty() && short.unmapped.contains(&[a, b]), "a gap longer than the limit is marked");
+        assert!(
+            short.bridged.is_empty() && short.unmapped.contains(&[a, b]),
+            "a gap longer than the limit is marked"
+        );
     }
 }

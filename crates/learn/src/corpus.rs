@@ -274,7 +274,8 @@ pub fn score(decoder: Decoder, pairs: &[(DMatrix<f64>, DMatrix<f64>)]) -> Heldou
     let rel_rms_by_group: Vec<(u8, f64)> = groups
         .iter()
         .filter_map(|&g| {
-            let cs: Vec<usize> = cols.iter().copied().filter(|&c| defs[c].group == g && sq[c] > 0.0).collect();
+            let cs: Vec<usize> =
+                cols.iter().copied().filter(|&c| defs[c].group == g && sq[c] > 0.0).collect();
             let e: f64 = cs.iter().map(|&c| esq[c]).sum();
             let t: f64 = cs.iter().map(|&c| sq[c]).sum();
             (t > 0.0).then(|| (g, (e / t).sqrt()))
