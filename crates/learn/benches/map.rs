@@ -9,6 +9,9 @@
 //! - `ridge`, `frame-mlp` (the per-state MLPs without the HMM: each frame takes its best state),
 //!   `hybrid` (MLP scores + Viterbi + forward–backward + posterior-blended per-state regressions),
 //!   `paper-states` (Viterbi state means): the decoders on precomputed Φ;
+//! - the hybrid decoder's parts: `mlp-scores` (32 MLPs), `viterbi`, and the state posteriors by the
+//!   scaled forward–backward it uses against the log-space recursion (the baseline: S² `exp` per
+//!   frame and direction);
 //! - `map/shipped` and `map/hybrid`: the whole `TrackMapper::map_landmarks` (Φ, decoder, neutral
 //!   anchoring, smoothing, gains, FAP frames) with the shipped decoder and with the hybrid one.
 
@@ -18,6 +21,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use learn::corpus::neutral_start;
 use learn::dataset::{Subject, View};
 use learn::features::{track_phi, TRACK_PHI_LEN};
+use learn::hmm::{posteriors, posteriors_log, viterbi};
 use learn::mapper::Decoder;
 use learn::synth::{generate, PerformanceSpec};
 use learn::TrackMapper;
@@ -71,6 +75,17 @@ fn bench(c: &mut Criterion) {
     for d in Decoder::ALL {
         g.bench_function(format!("decode/{d}/{states}-states"), |b| b.iter(|| tm.mapper.run(d, &phi)));
     }
+    // The hybrid decoder's forward–backward: scaled recursion (used) against the log-space one.
+    let logb = tm.mapper.hybrid_scores(&tm.mapper.project(&phi));
+    let (ls, lt) = (&tm.mapper.hmm.log_start, &tm.mapper.hmm.log_trans);
+    g.bench_function(format!("posteriors/scaled/{states}-states"), |b| b.iter(|| posteriors(ls, lt, &logb)));
+    g.bench_function(format!("posteriors/log-space/{states}-states"), |b| {
+        b.iter(|| posteriors_log(ls, lt, &logb))
+    });
+    g.bench_function(format!("viterbi/{states}-states"), |b| b.iter(|| viterbi(ls, lt, &logb)));
+    g.bench_function(format!("mlp-scores/{states}-states"), |b| {
+        b.iter(|| tm.mapper.hybrid_scores(&tm.mapper.project(&phi)))
+    });
     g.bench_function(format!("map/shipped-{}", tm.decoder), |b| {
         b.iter(|| tm.map_landmarks(&frames, 25.0, Some(0)).unwrap())
     });

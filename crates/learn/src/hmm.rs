@@ -253,10 +253,66 @@ pub fn forward_backward(
     (a, b, ll)
 }
 
-/// State posteriors γ_t(s) = P(s_t = s | X) (T × S) for log-scores `logb`.
-pub fn posteriors(log_start: &[f64], log_trans: &[Vec<f64>], logb: &DMatrix<f64>) -> DMatrix<f64> {
+/// State posteriors γ_t(s) = P(s_t = s | X) (T × S) for log-scores `logb`, by forward–backward in
+/// log space (S² `exp` per frame and direction). The reference for [`posteriors`].
+pub fn posteriors_log(log_start: &[f64], log_trans: &[Vec<f64>], logb: &DMatrix<f64>) -> DMatrix<f64> {
     let (a, b, ll) = forward_backward(log_start, log_trans, logb);
     DMatrix::from_fn(logb.nrows(), logb.ncols(), |t, s| (a[(t, s)] + b[(t, s)] - ll).exp())
+}
+
+/// State posteriors γ_t(s) = P(s_t = s | X) (T × S) for log-scores `logb`, by the scaled
+/// forward–backward recursion (Rabiner 1989, §V-A): each frame's scores are exponentiated once
+/// relative to their maximum and α is renormalised every frame, so the S² inner loops are plain
+/// multiply–adds. Falls back to [`posteriors_log`] if a frame's scaled mass underflows to 0.
+pub fn posteriors(log_start: &[f64], log_trans: &[Vec<f64>], logb: &DMatrix<f64>) -> DMatrix<f64> {
+    let (t_n, s_n) = (logb.nrows(), logb.ncols());
+    if t_n == 0 || s_n == 0 {
+        return DMatrix::zeros(t_n, s_n);
+    }
+    let trans: Vec<f64> = log_trans.iter().flat_map(|r| r.iter().map(|v| v.exp())).collect();
+    let mut e = vec![0.0; t_n * s_n];
+    for t in 0..t_n {
+        let m = (0..s_n).map(|s| logb[(t, s)]).fold(f64::NEG_INFINITY, f64::max);
+        for s in 0..s_n {
+            e[t * s_n + s] = (logb[(t, s)] - m).exp();
+        }
+    }
+    let mut alpha = vec![0.0; t_n * s_n];
+    let mut scale = vec![0.0; t_n];
+    for t in 0..t_n {
+        let mut c = 0.0;
+        for j in 0..s_n {
+            let a = if t == 0 {
+                log_start[j].exp()
+            } else {
+                let prev = &alpha[(t - 1) * s_n..t * s_n];
+                (0..s_n).map(|i| prev[i] * trans[i * s_n + j]).sum()
+            };
+            let v = a * e[t * s_n + j];
+            alpha[t * s_n + j] = v;
+            c += v;
+        }
+        if !(c > 0.0 && c.is_finite()) {
+            return posteriors_log(log_start, log_trans, logb);
+        }
+        alpha[t * s_n..(t + 1) * s_n].iter_mut().for_each(|v| *v /= c);
+        scale[t] = c;
+    }
+    let mut beta = vec![1.0; t_n * s_n];
+    let mut w = vec![0.0; s_n];
+    for t in (0..t_n - 1).rev() {
+        for j in 0..s_n {
+            w[j] = e[(t + 1) * s_n + j] * beta[(t + 1) * s_n + j];
+        }
+        for i in 0..s_n {
+            let row = &trans[i * s_n..(i + 1) * s_n];
+            beta[t * s_n + i] = row.iter().zip(&w).map(|(a, b)| a * b).sum::<f64>() / scale[t + 1];
+        }
+    }
+    DMatrix::from_fn(t_n, s_n, |t, s| {
+        let z: f64 = (0..s_n).map(|k| alpha[t * s_n + k] * beta[t * s_n + k]).sum();
+        alpha[t * s_n + s] * beta[t * s_n + s] / z
+    })
 }
 
 /// Viterbi over log-scores: `logb` is T × S (log emission, or the hybrid decoder's scaled
@@ -292,6 +348,23 @@ pub fn viterbi(log_start: &[f64], log_trans: &[Vec<f64>], logb: &DMatrix<f64>) -
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scaled_posteriors_equal_the_log_space_ones() {
+        let mut rng = StdRng::seed_from_u64(3);
+        let s_n = 7;
+        let mut log_trans: Vec<Vec<f64>> =
+            (0..s_n).map(|_| (0..s_n).map(|_| rng.random_range(-6.0..0.0)).collect()).collect();
+        log_trans.iter_mut().for_each(|r| normalise_log(r));
+        let mut log_start: Vec<f64> = (0..s_n).map(|_| rng.random_range(-3.0..0.0)).collect();
+        normalise_log(&mut log_start);
+        // Scores spanning hundreds of nats, as the hybrid decoder's can.
+        let logb = DMatrix::from_fn(400, s_n, |_, _| rng.random_range(-300.0..5.0));
+        let a = posteriors(&log_start, &log_trans, &logb);
+        let b = posteriors_log(&log_start, &log_trans, &logb);
+        let worst = (a - b).abs().max();
+        assert!(worst < 1e-9, "{worst}");
+    }
     use rand::rngs::StdRng;
     use rand::{Rng, SeedableRng};
 

@@ -7,7 +7,8 @@
 //! the rest of the system calls (landmark track in, FAPs out); [`corpus`] builds the synthetic
 //! training and evaluation data and trains it.
 //!
-//! The built-in model (`models/track-mapper.json`, [`TrackMapper::builtin`]) is reproduced by
+//! The built-in model (`models/track-mapper.json`, format 3, [`TrackMapper::builtin`]) is
+//! reproduced by
 //! ```text
 //! mpeg4face synth -o /tmp/lc3 --sequences 30 --seed 1 --xface 2
 //! mpeg4face train-mapper /tmp/lc3 -o crates/learn/models/track-mapper.json
@@ -15,7 +16,9 @@
 //! (30 synthetic 12-s performances and the 8 Xface streams twice, cycling over the ARKit, james and
 //! MediaPipe-canonical faces with ±10 % shape scaling, random cameras up to ±30° yaw / ±18° pitch,
 //! landmark noise σ = 1.25 % of the outer-eye-corner distance; every 5th recording held out to pick
-//! the decoder, smoothing, ridge λ per FAP and per-FAP gains). See `README.md` for what it measures.
+//! the decoder, smoothing, ridge λ per FAP and per-FAP gains on squared error). Add `--test DIR`
+//! (a corpus from `synth --seed 2`) for figures no choice has seen, `--exclude-subject S` for
+//! leave-one-subject-out. See `README.md` for what it measures and why err/true replaced nMAE.
 
 pub mod apply;
 pub mod corpus;

@@ -339,20 +339,22 @@ impl Mapper {
         Some((m, report))
     }
 
-    /// Hybrid scores log(P(s | x) / P(s)) for every frame (T × S), P(s | x) from the MLPs.
-    fn hybrid_scores(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
+    /// Hybrid scores log(P(s | x) / P(s)) for every frame (T × S) of PCA coordinates `x`
+    /// ([`Mapper::project`]), P(s | x) from the MLPs.
+    pub fn hybrid_scores(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
         let s_n = self.state_mlps.len();
-        let mut out = DMatrix::zeros(x.nrows(), s_n);
+        let mut p = DMatrix::zeros(x.nrows(), s_n);
+        for (s, m) in self.state_mlps.iter().enumerate() {
+            let y = m.predict_rows(x);
+            p.column_mut(s).iter_mut().zip(y.column(0).iter()).for_each(|(o, v)| *o = v.clamp(1e-3, 1.0));
+        }
         for t in 0..x.nrows() {
-            let row: Vec<f64> = x.row(t).iter().take(self.mlp_dims).copied().collect();
-            let scores: Vec<f64> =
-                self.state_mlps.iter().map(|m| m.predict(&row)[0].clamp(1e-3, 1.0)).collect();
-            let z: f64 = scores.iter().sum();
+            let z: f64 = p.row(t).sum();
             for s in 0..s_n {
-                out[(t, s)] = (scores[s] / z).ln() - self.log_state_prior[s];
+                p[(t, s)] = (p[(t, s)] / z).ln() - self.log_state_prior[s];
             }
         }
-        out
+        p
     }
 
     /// Decode one sequence of Φ (T × D) into FAPs (T × F) by every method.

@@ -83,6 +83,23 @@ impl Mlp {
             .collect()
     }
 
+    /// The network's outputs (T × outputs) for the rows of `x`, whose first `n_in` columns are
+    /// the inputs (two matrix products: the batched form of [`Mlp::predict`]).
+    pub fn predict_rows(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
+        let (ni, nh) = (self.n_in, self.n_hidden);
+        let mut h = x.columns(0, ni) * self.w1.columns(0, ni).transpose();
+        for j in 0..nh {
+            let b = self.w1[(j, ni)];
+            h.column_mut(j).iter_mut().for_each(|v| *v = sigmoid(*v + b));
+        }
+        let mut y = h * self.w2.columns(0, nh).transpose();
+        for k in 0..self.n_out {
+            let b = self.w2[(k, nh)];
+            y.column_mut(k).iter_mut().for_each(|v| *v += b);
+        }
+        y
+    }
+
     /// The network's outputs for one input.
     pub fn predict(&self, x: &[f64]) -> Vec<f64> {
         let h = self.hidden(x);
@@ -203,6 +220,21 @@ impl Mlp {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn batched_prediction_equals_per_row_prediction() {
+        let net = Mlp::random(5, 7, 2, 3);
+        // Extra columns past n_in are ignored.
+        let x = DMatrix::from_fn(9, 6, |r, c| (r as f64 * 0.37 - c as f64 * 0.61).sin());
+        let y = net.predict_rows(&x);
+        for r in 0..9 {
+            let row: Vec<f64> = x.row(r).iter().take(5).copied().collect();
+            let p = net.predict(&row);
+            for k in 0..2 {
+                assert!((y[(r, k)] - p[k]).abs() < 1e-12);
+            }
+        }
+    }
 
     #[test]
     fn analytic_jacobian_matches_finite_differences() {
