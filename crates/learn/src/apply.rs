@@ -5,8 +5,9 @@
 //!
 //! Φ is computed against one frame of the track taken as the subject's neutral face (given, or the
 //! most typical closed-mouth open-eyed frame by [`recon::select_neutral`]), so the FAPs, head pose
-//! included, are relative to that frame: it maps to ≈ 0. Frames without landmarks carry no FAP
-//! values; each run of consecutive tracked frames is decoded as one sequence.
+//! included, are relative to that frame: it maps to ≈ 0. Each run of consecutive tracked frames is
+//! decoded as one sequence; frames without landmarks carry no FAP values or, on request, short
+//! interior gaps are bridged by the HMM ([`Gaps`]), and [`Mapped`] says which frames were which.
 //!
 //! The built-in model ([`TrackMapper::builtin`], `models/track-mapper.json`) is reproducible with
 //! `mpeg4face train-mapper` (the exact command is stored in the file, `summary.command`).
