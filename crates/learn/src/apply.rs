@@ -5,8 +5,9 @@
 //!
 //! Φ is computed against one frame of the track taken as the subject's neutral face (given, or the
 //! most typical closed-mouth open-eyed frame by [`recon::select_neutral`]), so the FAPs, head pose
-//! included, are relative to that frame: it maps to ≈ 0. Frames without landmarks carry no FAP
-//! values; each run of consecutive tracked frames is decoded as one sequence.
+//! included, are relative to that frame: it maps to ≈ 0. Each run of consecutive tracked frames is
+//! decoded as one sequence; frames without landmarks carry no FAP values or, on request, short
+//! interior gaps are bridged by the HMM ([`Gaps`]), and [`Mapped`] says which frames were which.
 //!
 //! The built-in model ([`TrackMapper::builtin`], `models/track-mapper.json`) is reproducible with
 //! `mpeg4face train-mapper` (the exact command is stored in the file, `summary.command`).
@@ -25,7 +26,7 @@ use crate::mapper::{Decoder, Mapper, MapperConfig};
 /// The `format` field of a track-mapper file.
 pub const FORMAT: &str = "mpeg4face-track-mapper";
 /// Bumped whenever Φ, Ψ or the serialised mapper change meaning.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Eyeball rotations: not observable without irises.
 pub const UNOBSERVABLE: [u8; 4] = [23, 24, 25, 26];
@@ -37,7 +38,16 @@ const BUILTIN: &[u8] = include_bytes!("../models/track-mapper.json");
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HeldoutScore {
     pub decoder: Decoder,
-    /// Mean over FAPs of MAE / standard deviation of the true FAP: the decoder is chosen on this.
+    /// Error relative to the motion, mean over FAP groups of RMS(error) / RMS(true FAP) on the FAPs
+    /// that move: "stay neutral" scores exactly 1 and a perfect decoder 0 (`mpeg4face selftest`'s
+    /// err/true). Decoder, ridge λ, smoothing and gains are chosen on this.
+    #[serde(default)]
+    pub rel_rms: f64,
+    /// The same per group: (group, RMS error / RMS truth).
+    #[serde(default)]
+    pub rel_rms_by_group: Vec<(u8, f64)>,
+    /// Mean over FAPs of MAE / standard deviation of the true FAP (earlier selection metric; it
+    /// favours "stay neutral" on FAPs that are zero most of the time, see the crate README).
     pub nmae: f64,
     /// Mean absolute error of the translational FAPs (FAP units: FAPU / 1024).
     pub mae_translation: f64,
@@ -114,6 +124,21 @@ pub struct Mapped {
     pub decoder: String,
     /// Viterbi state per frame (`None` without landmarks or for decoders without states).
     pub states: Vec<Option<usize>>,
+    /// Runs of frames without a usable face whose FAPs the HMM bridged (`[first, last]`).
+    pub bridged: Vec<[usize; 2]>,
+    /// Runs of frames left without FAP values (no usable face, not bridged).
+    pub unmapped: Vec<[usize; 2]>,
+}
+
+/// What frames without landmarks (or whose pose cannot be fitted) get.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gaps {
+    /// No FAP values: the frame is marked as unmapped.
+    Mark,
+    /// Interior gaps of up to `max_frames` get the HMM's expectation given the tracked frames on
+    /// both sides (forward–backward over the whole track, [`Mapper::gap_expectation`]), shifted to
+    /// meet the decoded FAPs at both edges; longer gaps and gaps at either end are marked.
+    Bridge { max_frames: usize },
 }
 
 fn gaussian_smooth(m: &DMatrix<f64>, sigma: f64) -> DMatrix<f64> {
@@ -208,6 +233,12 @@ impl TrackMapper {
             (m.psi_mean.len() == f && m.psi_std.len() == f, format!("Ψ statistics do not have {f} FAPs")),
             (s > 0, "no states".into()),
             (
+                m.mlp_dims >= 1
+                    && m.mlp_dims <= k
+                    && m.state_mlps.iter().all(|n| n.n_in == m.mlp_dims && n.n_out == 1),
+                format!("state MLPs do not take {} PCA coordinates", m.mlp_dims),
+            ),
+            (
                 m.state_mlps.len() == s
                     && m.state_regressions.len() == s
                     && m.log_state_prior.len() == s
@@ -267,19 +298,47 @@ impl TrackMapper {
         self.map_landmarks(&frames, track.fps as f32, neutral)
     }
 
-    /// [`TrackMapper::map_track`] on bare landmark frames (68 points each, pixels).
+    /// [`TrackMapper::map_track`] on bare landmark frames (68 points each, pixels); frames without
+    /// landmarks stay empty ([`Gaps::Mark`]).
     pub fn map_landmarks(
         &self,
         frames: &[Option<&[Point2]>],
         fps: f32,
         neutral: Option<usize>,
     ) -> Result<Mapped, LearnError> {
+        self.map_landmarks_with(frames, fps, neutral, Gaps::Mark)
+    }
+
+    /// [`TrackMapper::map_landmarks`] with a choice of what frames without landmarks get.
+    /// Non-finite landmarks are an error naming the frame (a tracker writes `null` landmarks for a
+    /// lost face, never NaN coordinates).
+    pub fn map_landmarks_with(
+        &self,
+        frames: &[Option<&[Point2]>],
+        fps: f32,
+        neutral: Option<usize>,
+        gaps: Gaps,
+    ) -> Result<Mapped, LearnError> {
         for (i, f) in frames.iter().enumerate() {
             if let Some(p) = f {
                 if p.len() != 68 {
                     return Err(LearnError::Track(format!("frame {i}: {} landmarks, expected 68", p.len())));
                 }
+                if let Some(k) = p.iter().position(|q| !(q[0].is_finite() && q[1].is_finite())) {
+                    return Err(LearnError::Track(format!(
+                        "frame {i}: landmark {k} is ({}, {}), expected finite pixel coordinates",
+                        p[k][0], p[k][1]
+                    )));
+                }
             }
+        }
+        let tracked = frames.iter().filter(|f| f.is_some()).count();
+        if frames.len() < 2 || tracked < 2 {
+            return Err(LearnError::Track(format!(
+                "{} frame(s), {tracked} with a face: mapping needs at least 2 frames with a face (the neutral \
+                 frame and a frame to map)",
+                frames.len()
+            )));
         }
         let neutral_frame = match neutral {
             Some(n) => n,
@@ -294,12 +353,14 @@ impl TrackMapper {
         };
         let phi = track_phi(frames, neutral_frame).map_err(LearnError::Track)?;
         let d = TRACK_PHI_LEN;
+        let f = self.faps.len();
         let anchor: Option<Vec<f64>> = self.post.anchor_neutral.then(|| {
             let (z, _) = self.mapper.run(self.decoder, &DMatrix::zeros(1, d));
             z.row(0).iter().copied().collect()
         });
-        let mut faps = FapSequence::new(format!("mapped-{}", self.decoder), fps);
-        faps.frames = vec![FapFrame::default(); frames.len()];
+        let gain = |c: usize| self.post.gains.get(c).copied().unwrap_or(1.0);
+        // Post-processed FAPs per frame (FAP units, before clamping), `None` where Φ is missing.
+        let mut out: Vec<Option<Vec<f64>>> = vec![None; frames.len()];
         let mut states = vec![None; frames.len()];
         let mut t = 0;
         while t < phi.len() {
@@ -320,24 +381,88 @@ impl TrackMapper {
                     }
                 }
             }
-            let mut z = gaussian_smooth(&z, self.post.smooth_sigma_frames);
-            for (c, g) in self.post.gains.iter().enumerate().take(z.ncols()) {
-                z.column_mut(c).scale_mut(*g);
-            }
+            let z = gaussian_smooth(&z, self.post.smooth_sigma_frames);
             for r in 0..z.nrows() {
-                let frame = &mut faps.frames[start + r];
-                for (c, &n) in self.faps.iter().enumerate() {
-                    if self.unobservable.contains(&n) {
-                        continue;
-                    }
-                    let lim = fba::fap_def(n).and_then(|d| d.max_abs()).unwrap_or(f32::INFINITY);
-                    frame.set(n, (z[(r, c)] as f32).clamp(-lim, lim).round());
-                }
+                out[start + r] = Some((0..f).map(|c| gain(c) * z[(r, c)]).collect());
                 states[start + r] = path.as_ref().map(|p| p[r]);
             }
         }
-        Ok(Mapped { faps, neutral_frame, decoder: self.decoder.to_string(), states })
+        // Frames without Φ: bridged by the HMM (interior gaps up to the limit) or left empty.
+        let mut bridged = Vec::new();
+        if let Gaps::Bridge { max_frames } = gaps {
+            let runs = untracked_runs(&phi);
+            let interior: Vec<[usize; 2]> = runs
+                .into_iter()
+                .filter(|&[a, b]| a > 0 && b + 1 < phi.len() && b + 1 - a <= max_frames)
+                .collect();
+            if !interior.is_empty() {
+                let e = self.mapper.gap_expectation(&phi);
+                for [a, b] in interior {
+                    let (before, after) = (a - 1, b + 1);
+                    let (ya, yb) = (out[before].clone(), out[after].clone());
+                    let (Some(ya), Some(yb)) = (ya, yb) else { continue };
+                    let span = (after - before) as f64;
+                    for u in a..=b {
+                        let w = (u - before) as f64 / span;
+                        out[u] = Some(
+                            (0..f)
+                                .map(|c| {
+                                    let g = gain(c);
+                                    g * e[(u, c)]
+                                        + (1.0 - w) * (ya[c] - g * e[(before, c)])
+                                        + w * (yb[c] - g * e[(after, c)])
+                                })
+                                .collect(),
+                        );
+                        bridged.push(u);
+                    }
+                }
+            }
+        }
+        let mut faps = FapSequence::new(format!("mapped-{}", self.decoder), fps);
+        faps.frames = vec![FapFrame::default(); frames.len()];
+        let mut unmapped = Vec::new();
+        for (u, row) in out.iter().enumerate() {
+            let Some(row) = row else {
+                unmapped.push(u);
+                continue;
+            };
+            let frame = &mut faps.frames[u];
+            for (c, &n) in self.faps.iter().enumerate() {
+                if self.unobservable.contains(&n) {
+                    continue;
+                }
+                let lim = fba::fap_def(n).and_then(|d| d.max_abs()).unwrap_or(f32::INFINITY);
+                frame.set(n, (row[c] as f32).clamp(-lim, lim).round());
+            }
+        }
+        Ok(Mapped {
+            faps,
+            neutral_frame,
+            decoder: self.decoder.to_string(),
+            states,
+            bridged: runs_of(&bridged),
+            unmapped: runs_of(&unmapped),
+        })
     }
+}
+
+/// Runs of frames without Φ, `[first, last]` inclusive.
+fn untracked_runs(phi: &[Option<Vec<f64>>]) -> Vec<[usize; 2]> {
+    let idx: Vec<usize> = (0..phi.len()).filter(|&t| phi[t].is_none()).collect();
+    runs_of(&idx)
+}
+
+/// Sorted frame indices as runs `[first, last]`.
+fn runs_of(idx: &[usize]) -> Vec<[usize; 2]> {
+    let mut out: Vec<[usize; 2]> = Vec::new();
+    for &i in idx {
+        match out.last_mut() {
+            Some(r) if r[1] + 1 == i => r[1] = i,
+            _ => out.push([i, i]),
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -399,25 +524,42 @@ mod tests {
             .filter(|&t| !(49..=51).contains(&t))
             .map(|t| (pred[(t + 1, 0)] - 2.0 * pred[(t, 0)] + pred[(t - 1, 0)]).abs())
             .fold(0.0f64, f64::max);
+        let eyelids = |x: &HeldoutScore| x.rel_rms_by_group.iter().find(|g| g.0 == 3).map_or(1.0, |g| g.1);
+        let eyelid_mae = |x: &HeldoutScore| x.mae_by_group.iter().find(|g| g.0 == 3).map_or(0.0, |g| g.1);
         println!(
-            "translations MAE {:.1} FAP units (all-zero {:.1}), head {:.2}° (all-zero {:.2}°), nMAE {:.3}, \
+            "translations MAE {:.1} FAP units (all-zero {:.1}), head {:.2}° (all-zero {:.2}°), err/true {:.3}, \
+             eyelids err/true {:.2} MAE {:.1} (all-zero {:.1}), nMAE {:.3} (all-zero {:.3}), \
              neutral frame max |FAP| {neutral_max:.0}, largest open_jaw 2nd difference {jerk:.0}",
-            s.mae_translation, zero.mae_translation, s.head_degrees, zero.head_degrees, s.nmae
+            s.mae_translation,
+            zero.mae_translation,
+            s.head_degrees,
+            zero.head_degrees,
+            s.rel_rms,
+            eyelids(&s),
+            eyelid_mae(&s),
+            eyelid_mae(&zero),
+            s.nmae,
+            zero.nmae
         );
         assert!(s.mae_translation < GATE_TRANSLATION, "{s:?}");
         assert!(s.head_degrees < GATE_HEAD_DEGREES, "{s:?}");
         assert!(s.head_degrees < 0.5 * zero.head_degrees);
         assert!(s.mae_translation < zero.mae_translation, "worse than staying neutral: {s:?}");
-        assert!(s.nmae < GATE_NMAE && s.nmae < zero.nmae, "{s:?} vs all-zero {zero:?}");
+        assert!(s.rel_rms < GATE_REL_RMS, "{s:?}");
+        assert!(eyelids(&s) < GATE_EYELIDS_REL && eyelid_mae(&s) < eyelid_mae(&zero), "eyelids: {s:?}");
         assert!(neutral_max < GATE_NEUTRAL, "the neutral frame maps near zero: {neutral_max}");
         assert!(m.faps.frames[10].get(23).is_none(), "eyeball rotations are not output");
     }
 
-    // Gates: the built-in model's measured errors on this recording with margin (measured: 17.8
-    // FAP units, 0.72°, nMAE 0.310, neutral frame 846; all-zero: 19.1, 4.32°).
-    const GATE_TRANSLATION: f64 = 19.0;
-    const GATE_HEAD_DEGREES: f64 = 1.1;
-    const GATE_NMAE: f64 = 0.36;
+    // Gates: the built-in model's measured errors on this recording with margin (format 3,
+    // measured: 17.2 FAP units, 0.56°, err/true 0.453, eyelids err/true 0.52 and MAE 23.2; all-zero:
+    // 19.1, 4.32°, err/true 1, eyelid MAE 35.7). nMAE is not gated: this recording never moves the
+    // cheeks, their SD floors at 1 FAP unit and a 4.5-unit MAE there alone makes nMAE 2.7 (all-zero
+    // 0.34), see the crate README.
+    const GATE_TRANSLATION: f64 = 18.5;
+    const GATE_HEAD_DEGREES: f64 = 0.8;
+    const GATE_REL_RMS: f64 = 0.5;
+    const GATE_EYELIDS_REL: f64 = 0.65;
     const GATE_NEUTRAL: f64 = 1500.0;
 
     #[test]
@@ -465,8 +607,89 @@ mod tests {
         let e = tm.map_landmarks(&[Some(&pts)], 25.0, None).unwrap_err().to_string();
         assert!(e.contains("frame 0") && e.contains("68"), "{e}");
         let e = tm.map_landmarks(&[None, None], 25.0, None).unwrap_err().to_string();
-        assert!(e.contains("no frame"), "{e}");
-        let e = tm.map_landmarks(&[None], 25.0, Some(3)).unwrap_err().to_string();
+        assert!(e.contains("0 with a face") && e.contains("at least 2"), "{e}");
+        let face = view_of_neutral();
+        let e = tm.map_landmarks(&[Some(&face)], 25.0, None).unwrap_err().to_string();
+        assert!(e.contains("1 frame(s)"), "{e}");
+        let e = tm.map_landmarks(&[Some(&face), Some(&face)], 25.0, Some(3)).unwrap_err().to_string();
         assert!(e.contains("neutral frame 3"), "{e}");
+        let mut nan = face.clone();
+        nan[30] = [f32::NAN, 4.0];
+        let e = tm.map_landmarks(&[Some(&face), Some(&nan)], 25.0, None).unwrap_err().to_string();
+        assert!(e.contains("frame 1") && e.contains("landmark 30") && e.contains("finite"), "{e}");
+    }
+
+    /// The generic landmark face seen frontally, in pixels.
+    fn view_of_neutral() -> Vec<Point2> {
+        recon::FaceModel3d::default_face()
+            .points
+            .iter()
+            .map(|p| [(320.0 + 2.0 * p.x) as f32, (240.0 - 2.0 * p.y) as f32])
+            .collect()
+    }
+
+    #[test]
+    fn gaps_are_marked_or_bridged_by_the_hmm_never_filled_silently() {
+        let tm = TrackMapper::builtin().unwrap();
+        let perf =
+            neutral_start(&generate(&PerformanceSpec { seconds: 4.0, seed: 4242, ..Default::default() }));
+        let view = View {
+            focal_px: 900.0,
+            eye_distance_px: 100.0,
+            yaw_deg: 12.0,
+            pitch_deg: -5.0,
+            shape_scale: [0.97, 1.04, 1.0],
+            noise_px: 1.25,
+        };
+        let subject = Subject::james(&data()).unwrap();
+        let lms: Vec<Vec<Point2>> = subject
+            .observe(&perf, &view, 5)
+            .into_iter()
+            .map(|mut l| {
+                l.truncate(68);
+                l
+            })
+            .collect();
+        let mut frames: Vec<Option<&[Point2]>> = lms.iter().map(|l| Some(l.as_slice())).collect();
+        let (a, b) = (40, 45);
+        for f in &mut frames[a..=b] {
+            *f = None;
+        }
+        frames[0] = None;
+        let last = frames.len() - 1;
+        frames[last] = None;
+        let full: Vec<Option<&[Point2]>> = lms.iter().map(|l| Some(l.as_slice())).collect();
+        let reference = tm.map_landmarks(&full, 25.0, Some(1)).unwrap();
+
+        let marked = tm.map_landmarks(&frames, 25.0, Some(1)).unwrap();
+        assert_eq!(marked.unmapped, vec![[0, 0], [a, b], [last, last]]);
+        assert!(marked.bridged.is_empty());
+        assert!((a..=b).all(|t| marked.faps.frames[t].present().count() == 0));
+
+        let bridged = tm.map_landmarks_with(&frames, 25.0, Some(1), Gaps::Bridge { max_frames: 10 }).unwrap();
+        assert_eq!(bridged.bridged, vec![[a, b]]);
+        assert_eq!(bridged.unmapped, vec![[0, 0], [last, last]], "gaps at the ends are not bridged");
+        assert_eq!(bridged.faps.frames[a + 2].present().count(), 47);
+        // The bridge meets the decoded frames and stays nearer the frames it replaces than the
+        // neutral face does (open_jaw, head yaw).
+        for fap in [3u8, 49] {
+            let err = |m: &Mapped| -> f64 {
+                (a..=b)
+                    .map(|t| {
+                        (m.faps.frames[t].get(fap).unwrap_or(0.0)
+                            - reference.faps.frames[t].get(fap).unwrap())
+                        .abs() as f64
+                    })
+                    .sum()
+            };
+            let zero: f64 = (a..=b).map(|t| reference.faps.frames[t].get(fap).unwrap().abs() as f64).sum();
+            println!("FAP {fap}: bridge error {:.0}, neutral {zero:.0}", err(&bridged));
+            assert!(err(&bridged) <= zero.max(1.0), "FAP {fap}: {} vs {zero}", err(&bridged));
+        }
+        let short = tm.map_landmarks_with(&frames, 25.0, Some(1), Gaps::Bridge { max_frames: 5 }).unwrap();
+        assert!(
+            short.bridged.is_empty() && short.unmapped.contains(&[a, b]),
+            "a gap longer than the limit is marked"
+        );
     }
 }

@@ -33,7 +33,13 @@ pub struct TrainingSequence {
 pub struct MapperConfig {
     pub isodata: IsodataParams,
     pub hidden: usize,
+    /// Whitened principal components of Φ kept for the regressions.
     pub pca_dims: usize,
+    /// The leading components of those the state MLPs take (0 = all): LM's (JᵀJ + μI) system
+    /// grows with the square of the MLP's parameters, the regressions need more components to see
+    /// small movements such as the eyelids'.
+    #[serde(default)]
+    pub mlp_dims: usize,
     pub em_iterations: usize,
     pub ridge_lambda: f64,
     /// Frames per state MLP (positives and as many negatives), to bound LM's cost.
@@ -52,7 +58,8 @@ impl Default for MapperConfig {
         MapperConfig {
             isodata: IsodataParams { max_factor: 1.1, ..Default::default() },
             hidden: 30,
-            pca_dims: 20,
+            pca_dims: 40,
+            mlp_dims: 20,
             em_iterations: 15,
             ridge_lambda: 1.0,
             mlp_samples: 600,
@@ -127,6 +134,8 @@ pub struct Mapper {
     /// See [`MapperConfig::global_columns`].
     #[serde(default)]
     pub global_columns: Vec<usize>,
+    /// Leading PCA coordinates the state MLPs take ([`MapperConfig::mlp_dims`]).
+    pub mlp_dims: usize,
 }
 
 /// Mapper outputs for one sequence by each decoder.
@@ -243,7 +252,9 @@ impl Mapper {
             state_regressions: vec![],
             global_regression: Linear { w: DMatrix::zeros(f, k + 1) },
             global_columns: cfg.global_columns.iter().copied().filter(|&c| c < f).collect(),
+            mlp_dims: if cfg.mlp_dims == 0 { k } else { cfg.mlp_dims.min(k) },
         };
+        let km = m.mlp_dims;
         let z_seqs: Vec<DMatrix<f64>> = seqs.iter().map(|s| m.standardise_psi(&s.psi)).collect();
         let x_seqs: Vec<DMatrix<f64>> = seqs.iter().map(|s| m.project(&s.phi)).collect();
         let z_all = stack(z_seqs.iter().cloned());
@@ -281,7 +292,7 @@ impl Mapper {
                 pos.truncate(half);
                 neg.truncate(cfg.mlp_samples - pos.len());
                 let idx: Vec<usize> = pos.iter().chain(&neg).copied().collect();
-                let x = DMatrix::from_fn(idx.len(), k, |r, c| x_all[(idx[r], c)]);
+                let x = DMatrix::from_fn(idx.len(), km, |r, c| x_all[(idx[r], c)]);
                 let t = DMatrix::from_fn(idx.len(), 1, |r, _| if path_all[idx[r]] == s { 1.0 } else { 0.0 });
                 let (net, rep) = Mlp::train_lm(
                     &x,
@@ -328,20 +339,22 @@ impl Mapper {
         Some((m, report))
     }
 
-    /// Hybrid scores log(P(s | x) / P(s)) for every frame (T × S), P(s | x) from the MLPs.
-    fn hybrid_scores(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
+    /// Hybrid scores log(P(s | x) / P(s)) for every frame (T × S) of PCA coordinates `x`
+    /// ([`Mapper::project`]), P(s | x) from the MLPs.
+    pub fn hybrid_scores(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
         let s_n = self.state_mlps.len();
-        let mut out = DMatrix::zeros(x.nrows(), s_n);
+        let mut p = DMatrix::zeros(x.nrows(), s_n);
+        for (s, m) in self.state_mlps.iter().enumerate() {
+            let y = m.predict_rows(x);
+            p.column_mut(s).iter_mut().zip(y.column(0).iter()).for_each(|(o, v)| *o = v.clamp(1e-3, 1.0));
+        }
         for t in 0..x.nrows() {
-            let row: Vec<f64> = x.row(t).iter().copied().collect();
-            let scores: Vec<f64> =
-                self.state_mlps.iter().map(|m| m.predict(&row)[0].clamp(1e-3, 1.0)).collect();
-            let z: f64 = scores.iter().sum();
+            let z: f64 = p.row(t).sum();
             for s in 0..s_n {
-                out[(t, s)] = (scores[s] / z).ln() - self.log_state_prior[s];
+                p[(t, s)] = (p[(t, s)] / z).ln() - self.log_state_prior[s];
             }
         }
-        out
+        p
     }
 
     /// Decode one sequence of Φ (T × D) into FAPs (T × F) by every method.
@@ -371,6 +384,40 @@ impl Mapper {
         self.fill_global(&x, &mut hybrid);
         self.fill_global(&x, &mut paper);
         Decoded { hybrid: self.unstandardise(&hybrid), paper: self.unstandardise(&paper), states }
+    }
+
+    /// The HMM's expectation of Ψ (T × F, FAP units) over a whole track whose frames may lack Φ
+    /// (`None`): tracked frames score the states by their MLPs, untracked ones are uninformative
+    /// (log-score 0), and forward–backward carries the context of both sides across the gap, so a
+    /// gap's frames get Σ_s P(s_t = s | the tracked frames) · mean_s. Used to bridge short gaps;
+    /// the global columns (head pose) are not modelled by the states and come out as their mean.
+    pub fn gap_expectation(&self, phi: &[Option<Vec<f64>>]) -> DMatrix<f64> {
+        let s_n = self.state_mlps.len();
+        let d = self.phi_mean.len();
+        let mut logb = DMatrix::zeros(phi.len(), s_n);
+        let rows: Vec<usize> = (0..phi.len()).filter(|&t| phi[t].is_some()).collect();
+        if !rows.is_empty() {
+            let m = DMatrix::from_fn(rows.len(), d, |r, c| phi[rows[r]].as_ref().map_or(0.0, |v| v[c]));
+            let scores = self.hybrid_scores(&self.project(&m));
+            for (r, &t) in rows.iter().enumerate() {
+                logb.row_mut(t).copy_from(&scores.row(r));
+            }
+        }
+        let gamma = posteriors(&self.hmm.log_start, &self.hmm.log_trans, &logb);
+        let f = self.psi_mean.len();
+        let mut z = DMatrix::zeros(phi.len(), f);
+        for t in 0..phi.len() {
+            for s in 0..s_n {
+                let g = gamma[(t, s)];
+                for c in 0..f {
+                    z[(t, c)] += g * self.hmm.means[s][c];
+                }
+            }
+        }
+        for &c in &self.global_columns {
+            z.column_mut(c).fill(0.0);
+        }
+        self.unstandardise(&z)
     }
 
     /// Baseline: one ridge regression for every frame.
