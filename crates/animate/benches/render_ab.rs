@@ -12,25 +12,8 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
 
-// The vector helpers `baseline` takes from its parent module (the crate's are private).
-fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn normalize(a: [f32; 3]) -> [f32; 3] {
-    let n = dot(a, a).sqrt();
-    if n > 0.0 {
-        let k = 1.0 / n;
-        [a[0] * k, a[1] * k, a[2] * k]
-    } else {
-        [0.0, 0.0, 1.0]
-    }
-}
+// The vector helpers `baseline` takes from its parent module.
+use animate::mesh::{cross, dot, normalize, sub};
 
 fn thread_cpu() -> Duration {
     let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };

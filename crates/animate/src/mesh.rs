@@ -225,32 +225,34 @@ pub fn bounds(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
     (lo, hi)
 }
 
+// Small vector helpers, public so the benches can compile the previous renderer
+// (`src/render/reference.rs`) against them.
 #[inline]
-pub(crate) fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+pub fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 #[inline]
-pub(crate) fn add(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+pub fn add(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 #[inline]
-pub(crate) fn scale(a: [f32; 3], s: f32) -> [f32; 3] {
+pub fn scale(a: [f32; 3], s: f32) -> [f32; 3] {
     [a[0] * s, a[1] * s, a[2] * s]
 }
 #[inline]
-pub(crate) fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+pub fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 #[inline]
-pub(crate) fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+pub fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 #[inline]
-pub(crate) fn norm(a: [f32; 3]) -> f32 {
+pub fn norm(a: [f32; 3]) -> f32 {
     dot(a, a).sqrt()
 }
 #[inline]
-pub(crate) fn normalize(a: [f32; 3]) -> [f32; 3] {
+pub fn normalize(a: [f32; 3]) -> [f32; 3] {
     let n = norm(a);
     if n > 0.0 {
         scale(a, 1.0 / n)

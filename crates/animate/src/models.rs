@@ -209,24 +209,20 @@ impl FaceModel {
     /// closest surface point, except the inner-lip landmarks 60–67, which take their feature points'
     /// binding (on a closed mouth those sit on the right lip's edge, see `cut_mouth`).
     pub fn snap_landmarks68(&self, landmarks: &[[f32; 3]]) -> Vec<BoundPoint> {
-        const INNER_LIP: [(usize, FeaturePoint); 8] = [
-            (60, fp(2, 5)),
-            (61, fp(2, 7)),
-            (62, fp(2, 2)),
-            (63, fp(2, 6)),
-            (64, fp(2, 4)),
-            (65, fp(2, 8)),
-            (66, fp(2, 3)),
-            (67, fp(2, 9)),
-        ];
+        let recipe = crate::binding::ibug68_fdp_recipe();
+        // the inner-lip feature point that is exactly landmark `i`
+        let inner_lip = |i: usize| {
+            recipe.iter().find(|(f, w)| f.group == 2 && w.len() == 1 && w[0].0 == i).map(|(f, _)| *f)
+        };
         landmarks
             .iter()
             .enumerate()
             .map(|(i, p)| {
-                INNER_LIP
-                    .iter()
-                    .find(|(k, _)| *k == i)
-                    .and_then(|(_, f)| self.binding.points.get(f).cloned())
+                (60..68)
+                    .contains(&i)
+                    .then(|| inner_lip(i))
+                    .flatten()
+                    .and_then(|f| self.binding.points.get(&f).cloned())
                     .unwrap_or_else(|| crate::binding::snap(&self.mesh, *p))
             })
             .collect()

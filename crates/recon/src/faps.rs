@@ -270,11 +270,7 @@ fn fap_terms() -> &'static [FapTerm] {
             let kind = if let Some(dir) = def.direction() {
                 TermKind::Translate {
                     direction: Vector3::new(dir[0] as f64, dir[1] as f64, dir[2] as f64),
-                    jaw_carry: if n == 3 || n == 14 || n == 15 {
-                        0.0
-                    } else {
-                        fba::fap::jaw_carry(IBUG_TO_FDP[slot].0) as f64
-                    },
+                    jaw_carry: fba::fap::jaw_carry(IBUG_TO_FDP[slot].0) as f64,
                     unidirectional: def.bidirectional == Some(false),
                 }
             } else if def.rotation_axis().is_some() {

@@ -194,7 +194,14 @@ fn config_from_env() -> TrackerConfig {
     let Ok(spec) = std::env::var("MOVING_CONFIG") else {
         return d;
     };
+    scaled_config(&spec)
+}
+
+/// `adapt:qmul:rmul[:refine_shift]`: the default config with that adaptive gate, process and
+/// measurement noise multipliers (and refinement shift).
+fn scaled_config(spec: &str) -> TrackerConfig {
     let v: Vec<f64> = spec.split(':').map(|x| x.parse().unwrap()).collect();
+    let d = TrackerConfig::default();
     TrackerConfig {
         adapt_nis: v[0],
         q_pos: d.q_pos * v[1],
@@ -205,6 +212,7 @@ fn config_from_env() -> TrackerConfig {
         r_scale: d.r_scale * v[2],
         r_angle: d.r_angle * v[2],
         r_shape: d.r_shape * v[2],
+        refine_shift: v.get(3).copied().unwrap_or(d.refine_shift),
         ..d
     }
 }
@@ -358,21 +366,7 @@ fn sweep_adaptive_gate() {
         let jb = jitter(&base).unwrap().mean_pct;
         eprintln!("{clip}: per-frame jitter {jb:.3}");
         for cfg in configs.split(';') {
-            let v: Vec<f64> = cfg.split(':').map(|x| x.parse().unwrap()).collect();
-            let d = TrackerConfig::default();
-            let c = TrackerConfig {
-                adapt_nis: v[0],
-                q_pos: d.q_pos * v[1],
-                q_scale: d.q_scale * v[1],
-                q_angle: d.q_angle * v[1],
-                q_shape: d.q_shape * v[1],
-                r_pos: d.r_pos * v[2],
-                r_scale: d.r_scale * v[2],
-                r_angle: d.r_angle * v[2],
-                r_shape: d.r_shape * v[2],
-                refine_shift: v.get(3).copied().unwrap_or(d.refine_shift),
-                ..d
-            };
+            let c = scaled_config(cfg);
             let (k, s) = run(c);
             let j = jitter(&k).map_or(f64::NAN, |j| j.mean_pct);
             let (dist, _) = distance_pct(&k, &base);

@@ -690,60 +690,45 @@ pub struct Jitter {
 
 /// [`Jitter`] of `frames`; `None` when no three consecutive frames are tracked.
 pub fn jitter(frames: &[TrackFrame]) -> Option<Jitter> {
-    let mut sum = 0.0;
-    let mut n = 0;
-    for w in frames.windows(3) {
-        let (Some(a), Some(b), Some(c)) = (&w[0].landmarks, &w[1].landmarks, &w[2].landmarks) else {
-            continue;
-        };
-        if w[2].index != w[0].index + 2 || a.len() != 68 || b.len() != 68 || c.len() != 68 {
-            continue;
-        }
-        let iod = ((b[36][0] - b[45][0]) as f64).hypot((b[36][1] - b[45][1]) as f64);
-        if iod <= 1e-6 {
-            continue;
-        }
-        let d: f64 = (0..68)
-            .map(|i| {
-                let dx = c[i][0] as f64 - 2.0 * b[i][0] as f64 + a[i][0] as f64;
-                let dy = c[i][1] as f64 - 2.0 * b[i][1] as f64 + a[i][1] as f64;
-                dx.hypot(dy)
-            })
-            .sum::<f64>()
-            / 68.0;
-        sum += 100.0 * d / iod;
-        n += 1;
-    }
-    (n > 0).then(|| Jitter { mean_pct: sum / n as f64, triples: n })
+    second_difference(frames, |f| f.landmarks.as_deref().filter(|l| l.len() == 68))
 }
 
 /// [`Jitter`] of the two iris centres: the mean second difference over frame triples with both irises
 /// found in all three, in % of the inter-ocular distance (outer eye corners) at the middle frame.
 pub fn iris_jitter(frames: &[TrackFrame]) -> Option<Jitter> {
+    second_difference(frames, |f| f.irises.as_ref().map(|i| &i[..]))
+}
+
+/// Mean second difference of the `points` of consecutive frame triples (all three having them, and
+/// landmarks in the middle one), in % of the middle frame's inter-ocular distance.
+fn second_difference<'a>(
+    frames: &'a [TrackFrame],
+    points: impl Fn(&'a TrackFrame) -> Option<&'a [Point2]>,
+) -> Option<Jitter> {
     let mut sum = 0.0;
     let mut n = 0;
     for w in frames.windows(3) {
-        let (Some(a), Some(b), Some(c)) = (&w[0].irises, &w[1].irises, &w[2].irises) else {
+        let (Some(a), Some(b), Some(c)) = (points(&w[0]), points(&w[1]), points(&w[2])) else {
             continue;
         };
         let Some(l) = w[1].landmarks.as_ref().filter(|l| l.len() == 68) else {
             continue;
         };
-        if w[2].index != w[0].index + 2 {
+        if w[2].index != w[0].index + 2 || a.len() != b.len() || b.len() != c.len() || b.is_empty() {
             continue;
         }
         let iod = ((l[36][0] - l[45][0]) as f64).hypot((l[36][1] - l[45][1]) as f64);
         if iod <= 1e-6 {
             continue;
         }
-        let d: f64 = (0..2)
+        let d: f64 = (0..b.len())
             .map(|i| {
                 let dx = c[i][0] as f64 - 2.0 * b[i][0] as f64 + a[i][0] as f64;
                 let dy = c[i][1] as f64 - 2.0 * b[i][1] as f64 + a[i][1] as f64;
                 dx.hypot(dy)
             })
             .sum::<f64>()
-            / 2.0;
+            / b.len() as f64;
         sum += 100.0 * d / iod;
         n += 1;
     }
