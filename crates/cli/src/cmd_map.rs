@@ -66,7 +66,13 @@ struct MapSummary {
 /// Read a track, naming the file and the frame of anything malformed (the JSON parser alone would
 /// only give a line and column, and turns NaN written as `null` into a type error).
 pub fn read_track(path: &Path) -> anyhow::Result<Track> {
-    let text = std::fs::read_to_string(path).map_err(|e| user(format!("{}: {e}", path.display())))?;
+    let bytes = std::fs::read(path).map_err(|e| user(format!("{}: {e}", path.display())))?;
+    let text = String::from_utf8(bytes).map_err(|_| {
+        user(format!(
+            "{}: not a track JSON (a binary file; expected the JSON that `mpeg4face track` writes)",
+            path.display()
+        ))
+    })?;
     let v: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| user(format!("{}: not a track JSON: {e}", path.display())))?;
     let frames = v.get("frames").and_then(|f| f.as_array()).ok_or_else(|| {

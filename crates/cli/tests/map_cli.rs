@@ -200,6 +200,19 @@ fn bad_tracks_and_mappers_are_clear_errors_and_write_nothing() {
     fails(&["map", p.to_str().unwrap(), "-o", fap.to_str().unwrap()], &["notrack.json", "frames"]);
 
     let good = write("good.json", &real);
+    let text = serde_json::to_string(&real).unwrap();
+    let p = dir.path().join("truncated.json");
+    std::fs::write(&p, &text[..text.len() / 2]).unwrap();
+    fails(
+        &["map", p.to_str().unwrap(), "-o", fap.to_str().unwrap()],
+        &["truncated.json", "not a track JSON"],
+    );
+    let p = dir.path().join("empty.json");
+    std::fs::write(&p, "").unwrap();
+    fails(&["map", p.to_str().unwrap(), "-o", fap.to_str().unwrap()], &["empty.json", "not a track JSON"]);
+    let video = data().join("video/carphone.mp4");
+    fails(&["map", video.to_str().unwrap(), "-o", fap.to_str().unwrap()], &["carphone.mp4", "binary file"]);
+
     let mut model: serde_json::Value = serde_json::from_slice(include_bytes!(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../learn/models/track-mapper.json"
