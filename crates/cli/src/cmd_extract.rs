@@ -83,11 +83,13 @@ struct ExtractSummary {
     neutral_frame: usize,
     skipped: Vec<(usize, String)>,
     fapu: fba::Fapu,
+    /// What the eyeball FAPs' re-centring and gating did (`recon::gaze`).
+    gaze: String,
 }
 
 pub fn run(args: &ExtractArgs) -> anyhow::Result<()> {
     let model = load_model(&args.model)?;
-    let out = match (&args.stereo, &args.track, &args.camera) {
+    let mut out = match (&args.stereo, &args.track, &args.camera) {
         (Some(pair), None, _) => {
             let rig_path = args.cameras.as_ref().ok_or_else(|| user("--stereo needs --cameras rig.json"))?;
             let rig = StereoRig::load(rig_path).map_err(user)?;
@@ -110,6 +112,7 @@ pub fn run(args: &ExtractArgs) -> anyhow::Result<()> {
         }
         (None, Some(_), None) => return Err(user("TRACK needs --camera cam.json")),
     };
+    let gaze = out.stabilise_gaze(&recon::GazeOptions::default());
     fba::seqio::write_any(&args.output, &out.faps)
         .with_context(|| format!("writing {}", args.output.display()))?;
     let summary = ExtractSummary {
@@ -118,6 +121,7 @@ pub fn run(args: &ExtractArgs) -> anyhow::Result<()> {
         neutral_frame: out.neutral_frame,
         skipped: out.skipped.clone(),
         fapu: out.neutral.fapu,
+        gaze: gaze.describe(),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -131,6 +135,9 @@ pub fn run(args: &ExtractArgs) -> anyhow::Result<()> {
         );
         for (i, why) in &summary.skipped {
             println!("  frame {i} skipped: {why}");
+        }
+        if gaze.frames_with_gaze > 0 || !gaze.rejected.is_empty() {
+            println!("  {}", summary.gaze);
         }
     }
     Ok(())

@@ -118,6 +118,7 @@ pub fn run_map(a: &MapArgs) -> anyhow::Result<()> {
         .map_landmarks_with(&frames, track.fps as f32, a.neutral, gaps)
         .map_err(|e| user(format!("{}: {e}", a.track.display())))?;
     let mut faps = m.faps;
+    crate::cmd_run::add_eyeballs(&track, &mut faps, m.neutral_frame);
     faps.name = format!(
         "{} mapped by {} ({})",
         a.track.file_name().unwrap_or_default().to_string_lossy(),

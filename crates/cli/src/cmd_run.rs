@@ -132,24 +132,50 @@ impl FapPath {
     ) -> anyhow::Result<(FapSequence, usize, String)> {
         match self {
             FapPath::Camera { camera, model, .. } => {
-                let mut t2 = recon::pipeline::Track2d::from_track(track);
-                // The iris centres stay in track.json but do not drive the eyeballs (FAPs 23-26) yet:
-                // on the closed-loop render (`selftest`) they put the right eyeball past 51° of yaw in
-                // 189 of 210 frames while the true gaze stays within 10.4°. Eyeball FAPs are left unset instead.
-                for f in t2.frames.iter_mut().flatten() {
-                    f.irises = None;
-                }
-                let ex = recon::pipeline::extract_single_view(camera, &t2, neutral, model).map_err(user)?;
+                let t2 = recon::pipeline::Track2d::from_track(track);
+                let mut ex =
+                    recon::pipeline::extract_single_view(camera, &t2, neutral, model).map_err(user)?;
                 for (i, why) in ex.skipped.iter().take(5) {
                     eprintln!("warning: frame {i}: no FAPs: {why}");
+                }
+                let gaze = ex.stabilise_gaze(&recon::GazeOptions::default());
+                if !gaze.rejected.is_empty() {
+                    eprintln!("note: {}", gaze.describe());
                 }
                 Ok((ex.faps, ex.neutral_frame, "pnp+neutral-shape".to_string()))
             }
             FapPath::Mapper { mapper, .. } => {
-                let m = mapper.map_track(track, neutral).map_err(user)?;
+                let mut m = mapper.map_track(track, neutral).map_err(user)?;
+                add_eyeballs(track, &mut m.faps, m.neutral_frame);
                 Ok((m.faps, m.neutral_frame, m.decoder))
             }
         }
+    }
+}
+
+/// The camera-free path's eyeball FAPs (23–26): the learned mapper models expression, not gaze, so
+/// the eyeballs come from the tracked irises by geometry with a nominal camera
+/// (`recon::pipeline::eyeballs_nominal_camera`), re-centred and gated (`recon::gaze`). Frames
+/// without trustworthy irises keep no eyeball FAPs; what was removed is printed as a note.
+pub fn add_eyeballs(track: &Track, faps: &mut FapSequence, neutral_frame: usize) {
+    let t2 = recon::pipeline::Track2d::from_track(track);
+    if !t2.frames.iter().flatten().any(|f| f.irises.is_some()) {
+        return;
+    }
+    let model = recon::FaceModel3d::default_face();
+    match recon::pipeline::eyeballs_nominal_camera(&t2, track.width, track.height, neutral_frame, &model) {
+        Ok(mut eyes) => {
+            let gaze = eyes.stabilise_gaze(&recon::GazeOptions::default());
+            for (out, e) in faps.frames.iter_mut().zip(&eyes.faps.frames) {
+                for (n, v) in e.present() {
+                    out.set(n, v);
+                }
+            }
+            if !gaze.rejected.is_empty() {
+                eprintln!("note: {}", gaze.describe());
+            }
+        }
+        Err(e) => eprintln!("warning: no eyeball FAPs: {e}"),
     }
 }
 

@@ -80,6 +80,29 @@ pub struct PathReport {
     pub overall_relative: f64,
     /// The mean over groups of the correlation.
     pub overall_correlation: f64,
+    /// Eyeball FAPs 23–26 against the gaze the video shows: RMS error in degrees over the frames
+    /// that carry them, and how many frames did (the rendered scan has painted eyes, which never
+    /// turn, so the gaze it shows is 0; the performance's own gaze is not in the pixels).
+    pub gaze_rms_deg: Option<f64>,
+    pub gaze_frames: usize,
+}
+
+/// RMS (degrees) of the eyeball FAPs of `pred` against `truth`, and the frames that carry them.
+fn gaze_error(truth: &FapSequence, pred: &FapSequence) -> (Option<f64>, usize) {
+    let (mut sum, mut n, mut frames) = (0.0, 0usize, 0usize);
+    for (t, p) in truth.frames.iter().zip(&pred.frames) {
+        let mut any = false;
+        for fap in 23u8..=26 {
+            if let Some(v) = p.get(fap) {
+                let e = ((v - t.get(fap).unwrap_or(0.0)) as f64 * 1e-5).to_degrees();
+                sum += e * e;
+                n += 1;
+                any = true;
+            }
+        }
+        frames += usize::from(any);
+    }
+    ((n > 0).then(|| (sum / n as f64).sqrt()), frames)
 }
 
 #[derive(Serialize, Debug)]
@@ -243,7 +266,15 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
     // ground truth from the engine whose feature points move exactly as the FAPs say, so that the
     // loop measures tracking and recovery, not the player's overlapping zones
     let engine = animate::FapEngine::exact_feature_points(&model);
-    let truth = performance(a);
+    let mut truth = performance(a);
+    if model.eyes.is_empty() {
+        // what the video shows: a model without eyeballs cannot turn its eyes
+        for f in &mut truth.frames {
+            for n in 23u8..=26 {
+                f.set(n, 0.0);
+            }
+        }
+    }
     fba::fapfile::write(&dir.join("truth.fap"), &truth, fba::fapfile::Dialect::Mpeg4).map_err(user)?;
 
     // Film the performance: the face fills about half the frame, as in a webcam close-up.
@@ -308,6 +339,7 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
             &std::fs::read(out.join("summary.json")).context("reading summary.json")?,
         )?;
         let (groups, rel, corr) = compare(&truth, &pred);
+        let (gaze_rms_deg, gaze_frames) = gaze_error(&truth, &pred);
         paths.push(PathReport {
             path: summary["fap_path"].as_str().unwrap_or(label).to_string(),
             landmarks: "tracked",
@@ -316,6 +348,8 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
             groups,
             overall_relative: rel,
             overall_correlation: corr,
+            gaze_rms_deg,
+            gaze_frames,
         });
     }
     for (label, cam_file) in [("camera", Some(dir.join("camera.json"))), ("learned", None)] {
@@ -335,6 +369,8 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
             groups,
             overall_relative: rel,
             overall_correlation: corr,
+            gaze_rms_deg: None,
+            gaze_frames: 0,
         });
     }
     let report = SelftestReport {
@@ -439,6 +475,12 @@ fn print_report(r: &SelftestReport) {
             "  mean over groups: err/true {:.2}, correlation {:.2}",
             p.overall_relative, p.overall_correlation
         );
+        if let Some(g) = p.gaze_rms_deg {
+            println!(
+                "  eyeballs: RMS {g:.1}° against the gaze the video shows, {} frames with gaze",
+                p.gaze_frames
+            );
+        }
     }
 }
 

@@ -83,7 +83,11 @@ fn map_turns_a_real_track_into_faps_that_follow_the_mouth() {
     let neutral = s["neutral_frame"].as_u64().unwrap() as usize;
     for f in &seq.frames {
         assert!(f.out_of_range().is_empty());
-        assert!(f.get(23).is_none(), "eyeball rotations are not output");
+        for n in 23u8..=26 {
+            // eyeballs come from the irises by geometry; implausible ones are removed, not sent
+            let deg = f.get(n).map_or(0.0, |v| (v as f64 * 1e-5).to_degrees());
+            assert!(deg.abs() <= 45.0, "FAP {n}: eyeball at {deg}°");
+        }
     }
     // The mapped jaw opening follows the inner-lip gap the tracker measured (landmarks 62/66,
     // over the outer-eye-corner distance): the mapper is not emitting noise or a constant.

@@ -8,6 +8,8 @@
 //! - [`model`]: the 68-landmark 3-D face (built-in default derived from menpo3d "james", BSD-3).
 //! - [`faps`]: iBUG 68 + irises → FDP feature points → the paper's 51 FAPs (44 observable).
 //! - [`neutral`]: automatic choice of the neutral frame.
+//! - [`gaze`]: eyeball FAPs of a whole track re-centred on a robust rest pupil, gated by the
+//!   oculomotor range and binocular agreement, de-spiked.
 //! - [`pipeline`]: whole tracks for the CLI: one view, stereo, two-view SfM of the neutral face.
 //! - [`synthetic`]: scenes with exact ground truth for tests and measurements.
 //!
@@ -71,6 +73,7 @@ pub mod camera;
 mod default_face;
 pub mod error;
 pub mod faps;
+pub mod gaze;
 pub mod model;
 pub mod neutral;
 pub mod pipeline;
@@ -84,6 +87,7 @@ pub use error::{Degeneracy, ReconError};
 pub use faps::{
     extract_faps, extract_faps_from_landmarks, FdpSource, NeutralFace, IBUG_TO_FDP, UNOBSERVABLE_FAPS,
 };
+pub use gaze::{stabilise_gaze, GazeOptions, GazeReject, GazeReport};
 pub use model::FaceModel3d;
 pub use neutral::{select_neutral, NeutralChoice};
 pub use pnp::{solve_pnp, HeadAngles, HeadPose, PnpOptions};

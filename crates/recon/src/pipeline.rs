@@ -211,6 +211,15 @@ pub struct Extraction {
     pub skipped: Vec<(usize, String)>,
 }
 
+impl Extraction {
+    /// Re-centre, gate and de-spike the eyeball FAPs ([`crate::gaze`]) measured from the tracker's
+    /// irises; per-frame extraction keeps them raw so that it inverts [`crate::faps::synthesize`]
+    /// exactly.
+    pub fn stabilise_gaze(&mut self, opts: &crate::gaze::GazeOptions) -> crate::gaze::GazeReport {
+        crate::gaze::stabilise_gaze(&mut self.faps, self.neutral_frame, opts)
+    }
+}
+
 fn with_irises(model: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
     let mut m = model.to_vec();
     let (l, r) = crate::faps::eye_centres(model).unwrap_or((Vector3::zeros(), Vector3::zeros()));
@@ -334,6 +343,46 @@ pub fn extract_single_view(
     }
     head_relative_to_neutral(&mut seq, n0);
     Ok(Extraction { faps: seq, neutral_frame: n0, neutral, skipped })
+}
+
+/// Eyeball FAPs (23–26) of a track seen by an unknown camera, for the camera-free path: a nominal
+/// pinhole camera (focal length 0.9 × the larger image side, a typical webcam's ≈ 58° field of
+/// view, principal point at the centre) stands in for the real one. Eye-in-head rotation depends on
+/// the pupil's offset against the eye relative to the face's own size, which a wrong focal length
+/// scales together with the face, so the error it adds is small. Measured in the tests (gaze up to
+/// ±23° yaw and ±17° pitch, head turned up to 17°, noise-free points): with a true focal length of
+/// half the nominal one, mean 0.60° (worst 2.9°); of twice the nominal one, mean 1.3° (worst 6.3°);
+/// with the true camera, exact. Every frame holds only FAPs 23–26, raw (see
+/// [`Extraction::stabilise_gaze`]).
+pub fn eyeballs_nominal_camera(
+    track: &Track2d,
+    width: u32,
+    height: u32,
+    neutral_frame: usize,
+    model: &FaceModel3d,
+) -> Result<Extraction> {
+    if width == 0 || height == 0 {
+        return Err(ReconError::Failed {
+            what: "nominal camera",
+            reason: format!("image size {width}x{height}"),
+        });
+    }
+    let f = 0.9 * width.max(height) as f64;
+    let camera = Camera::new(crate::camera::Intrinsics::new(
+        f,
+        f,
+        (width as f64 - 1.0) / 2.0,
+        (height as f64 - 1.0) / 2.0,
+    ));
+    let mut ex = extract_single_view(&camera, track, Some(neutral_frame), model)?;
+    for frame in &mut ex.faps.frames {
+        let eyes: Vec<(u8, f32)> = (23u8..=26).filter_map(|n| frame.get(n).map(|v| (n, v))).collect();
+        *frame = FapFrame::default();
+        for (n, v) in eyes {
+            frame.set(n, v);
+        }
+    }
+    Ok(ex)
 }
 
 /// 68 landmarks and optional (left, right) irises in 3-D.
@@ -518,6 +567,85 @@ mod tests {
         // Automatic neutral choice picks a closed-mouth frame.
         let auto = track.neutral_frame(None).unwrap();
         assert_eq!(auto % 2, 0);
+    }
+
+    /// A track whose eyes turn by known angles (both eyes together, 0 in the first 12 frames) while
+    /// the head moves; returns the track and the true (yaw, pitch) per frame, radians.
+    fn gaze_track(cam: &Camera, n: usize, rng: &mut Rng) -> (Track2d, Vec<(f64, f64)>) {
+        let model = FaceModel3d::default_face().points;
+        let base = with_irises(&model);
+        let neutral = crate::faps::NeutralFace::from_face_landmarks(&model, None).unwrap();
+        let r = neutral.eyeball_radius();
+        let mut frames = Vec::new();
+        let mut gaze = Vec::new();
+        for k in 0..n {
+            let g = if k < 12 { (0.0, 0.0) } else { (rng.uniform(-0.4, 0.4), rng.uniform(-0.3, 0.3)) };
+            let head = if k == 0 {
+                HeadAngles { pitch: 0.0, yaw: 0.0, roll: 0.0 }
+            } else {
+                HeadAngles {
+                    pitch: rng.uniform(-0.2, 0.2),
+                    yaw: rng.uniform(-0.3, 0.3),
+                    roll: rng.uniform(-0.1, 0.1),
+                }
+            };
+            let pose = HeadPose::from_angles(&head, Vector3::new(0.0, 0.0, 600.0));
+            let mut pts = base.clone();
+            for eye in [68, 69] {
+                pts[eye].x += r * g.0.sin();
+                pts[eye].y -= r * g.1.sin();
+            }
+            let world: Vec<Vector3<f64>> = pts.iter().map(|p| pose.apply(p)).collect();
+            let px = synthetic::observe(cam, &world, 0.0, rng).unwrap();
+            frames.push(Some(Frame2d { landmarks: px[..68].to_vec(), irises: Some((px[68], px[69])) }));
+            gaze.push(g);
+        }
+        (Track2d { fps: 25.0, frames }, gaze)
+    }
+
+    /// (mean, worst) absolute eyeball error in degrees.
+    fn gaze_error_deg(faps: &FapSequence, gaze: &[(f64, f64)]) -> (f64, f64) {
+        let (mut worst, mut sum, mut n): (f64, f64, usize) = (0.0, 0.0, 0);
+        for (f, g) in faps.frames.iter().zip(gaze) {
+            for (fap, truth) in [(23u8, g.0), (24, g.0), (25, g.1), (26, g.1)] {
+                let v = f.get(fap).expect("every frame has gaze") as f64 * 1e-5;
+                let e = (v - truth).abs().to_degrees();
+                worst = worst.max(e);
+                sum += e;
+                n += 1;
+            }
+        }
+        (sum / n as f64, worst)
+    }
+
+    #[test]
+    fn eyeballs_are_exact_with_the_camera_and_close_with_a_nominal_one() {
+        let model = FaceModel3d::default_face();
+        let mut rng = Rng::seeded(4);
+        let cam = Camera::new(Intrinsics::new(576.0, 576.0, 319.5, 239.5));
+        let (track, gaze) = gaze_track(&cam, 40, &mut rng);
+        let mut ex = extract_single_view(&cam, &track, Some(0), &model).unwrap();
+        assert!(gaze_error_deg(&ex.faps, &gaze).1 < 1e-3);
+        // re-centring on the frames around the neutral one and the gates leave exact data alone
+        let before = ex.faps.clone();
+        let report = ex.stabilise_gaze(&crate::gaze::GazeOptions { median3: false, ..Default::default() });
+        assert!(report.rejected.is_empty(), "{:?}", report.rejected);
+        assert!(gaze_error_deg(&ex.faps, &gaze).1 < 1e-3);
+        assert_eq!(before.frames.len(), ex.faps.frames.len());
+        // a camera of half or twice the nominal focal length (576 px for 640 x 480)
+        for f in [288.0, 1152.0] {
+            let cam = Camera::new(Intrinsics::new(f, f, 319.5, 239.5));
+            let mut rng = Rng::seeded(4);
+            let (track, gaze) = gaze_track(&cam, 40, &mut rng);
+            let ex = eyeballs_nominal_camera(&track, 640, 480, 0, &model).unwrap();
+            let (mean, worst) = gaze_error_deg(&ex.faps, &gaze);
+            eprintln!("true focal {f}: eyeball error mean {mean:.2}°, worst {worst:.2}°");
+            assert!(
+                mean < 2.0 && worst < 8.0,
+                "true focal {f}: eyeball error mean {mean:.2}°, worst {worst:.2}°"
+            );
+            assert!(ex.faps.frames.iter().all(|fr| fr.present().all(|(n, _)| (23..=26).contains(&n))));
+        }
     }
 
     #[test]
