@@ -91,6 +91,168 @@ fn csv(m: &nalgebra::DMatrix<f64>, header: &[String]) -> String {
     s
 }
 
+/// Write one recording's files (.fap, .track.json, Φ and Ψ as CSV) into `dir`.
+fn write_recording(dir: &Path, r: &Recording) -> anyhow::Result<Entry> {
+    let faps: Vec<String> = corpus::paper_fap_numbers().iter().map(|n| format!("fap{n}")).collect();
+    let phi_head: Vec<String> = (0..learn::features::TRACK_PHI_LEN).map(|i| format!("phi{i}")).collect();
+    let base = |ext: &str| format!("{}.{ext}", r.name);
+    let e = Entry {
+        name: r.name.clone(),
+        subject: r.subject.clone(),
+        view: r.view,
+        fap: base("fap"),
+        track: base("track.json"),
+        phi: base("phi.csv"),
+        psi: base("psi.csv"),
+    };
+    fba::fapfile::write(&dir.join(&e.fap), &r.faps, fba::Dialect::Mpeg4)?;
+    fba::write_atomic(&dir.join(&e.track), serde_json::to_string(&r.to_track())?.as_bytes())?;
+    let ts = r.training_sequence()?;
+    fba::write_atomic(&dir.join(&e.phi), csv(&ts.phi, &phi_head).as_bytes())?;
+    fba::write_atomic(&dir.join(&e.psi), csv(&ts.psi, &faps).as_bytes())?;
+    Ok(e)
+}
+
+/// Add a calibrated recording to a training corpus: the paper's own route to training data (§IV:
+/// 2-D tracks from a calibrated view, 3-D by recon, Ψ).
+#[derive(clap::Args, Debug)]
+pub struct AddRecordingArgs {
+    /// A track from `mpeg4face track` of a video filmed by a calibrated camera.
+    pub track: PathBuf,
+    /// The camera (JSON, see `mpeg4face extract --help`).
+    #[arg(long)]
+    pub camera: PathBuf,
+    /// The corpus folder to add to (created, with its corpus.json, if missing).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Who is filmed (for leave-one-subject-out with `train-mapper --exclude-subject`).
+    #[arg(long, default_value = "recorded")]
+    pub subject: String,
+    /// Name of the recording (default: the track file's stem).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// The neutral frame (0-based); the recording starts there. Default: chosen automatically.
+    #[arg(long)]
+    pub neutral: Option<usize>,
+}
+
+/// A training recording from a calibrated track: Ψ by 3-D recovery with the known camera (FAPs the
+/// camera route cannot observe — 18, 27, 28, 39–42, and the eyeballs without irises — are written as
+/// 0, the value the learner is told about them), Φ from the same 2-D landmarks. The recording starts
+/// at the neutral frame (a recording's frame 0 is its neutral face) and needs a face in every frame
+/// from there on.
+pub fn calibrated_recording(
+    track: &track::tracker::Track,
+    camera: &recon::Camera,
+    neutral: Option<usize>,
+    name: &str,
+    subject: &str,
+) -> anyhow::Result<Recording> {
+    let t2 = recon::pipeline::Track2d::from_track(track);
+    let n0 = t2.neutral_frame(neutral).map_err(user)?;
+    let model = recon::FaceModel3d::default_face();
+    let mut ex = recon::pipeline::extract_single_view(camera, &t2, Some(n0), &model).map_err(user)?;
+    ex.stabilise_gaze(&recon::GazeOptions::default());
+    let mut landmarks = Vec::new();
+    for f in &track.frames[n0..] {
+        match &f.landmarks {
+            Some(l) => landmarks.push(l.clone()),
+            None => {
+                return Err(user(format!(
+                    "frame {}: no face; a training recording needs a face in every frame from the neutral frame ({n0}) on (cut the video there or choose --neutral)",
+                    f.index
+                )))
+            }
+        }
+    }
+    if landmarks.len() < 2 {
+        return Err(user(format!(
+            "only {} frame from the neutral frame {n0} on: nothing to learn",
+            landmarks.len()
+        )));
+    }
+    let numbers = corpus::paper_fap_numbers();
+    let mut faps =
+        fba::FapSequence::new(format!("{name}: recon extract with a calibrated camera"), track.fps as f32);
+    let mut held = vec![0.0f32; numbers.len()];
+    for (i, f) in ex.faps.frames[n0..].iter().enumerate() {
+        let mut out = fba::FapFrame::default();
+        for (c, &n) in numbers.iter().enumerate() {
+            // frames whose pose failed hold the last value; the neutral frame is 0 by definition
+            if let Some(v) = f.get(n).filter(|v| v.is_finite()) {
+                held[c] = if i == 0 { 0.0 } else { v };
+            }
+            out.set(n, held[c]);
+        }
+        faps.frames.push(out);
+    }
+    let iod = {
+        let l = &landmarks[0];
+        ((l[45][0] - l[36][0]).powi(2) + (l[45][1] - l[36][1]).powi(2)).sqrt()
+    };
+    let view = View {
+        focal_px: camera.intrinsics.fx as f32,
+        eye_distance_px: iod,
+        yaw_deg: 0.0,
+        pitch_deg: 0.0,
+        shape_scale: [1.0; 3],
+        noise_px: 0.0,
+    };
+    Ok(Recording { name: name.to_string(), subject: subject.to_string(), view, faps, landmarks })
+}
+
+pub fn run_add_recording(a: &AddRecordingArgs) -> anyhow::Result<()> {
+    let track = crate::cmd_map::read_track(&a.track)?;
+    let camera = recon::Camera::load(&a.camera).map_err(user)?;
+    let name = a.name.clone().unwrap_or_else(|| {
+        let stem = a.track.file_stem().unwrap_or_default().to_string_lossy().to_string();
+        stem.trim_end_matches(".track").to_string()
+    });
+    if name.is_empty() || name.contains(['/', '\\']) {
+        return Err(user(format!("--name {name:?}: expected a plain file name")));
+    }
+    let mpath = a.output.join("corpus.json");
+    let mut manifest = if mpath.exists() {
+        let text = std::fs::read_to_string(&mpath).map_err(|e| user(format!("{}: {e}", mpath.display())))?;
+        let m: Manifest =
+            serde_json::from_str(&text).map_err(|e| user(format!("{}: {e}", mpath.display())))?;
+        if m.format != MANIFEST_FORMAT {
+            return Err(user(format!(
+                "{}: format {:?}, expected {MANIFEST_FORMAT:?}",
+                mpath.display(),
+                m.format
+            )));
+        }
+        m
+    } else {
+        let spec = CorpusSpec { subjects: vec![], sequences: 0, xface_repeats: 0, ..CorpusSpec::default() };
+        Manifest { format: MANIFEST_FORMAT.into(), spec, recordings: vec![] }
+    };
+    if manifest.recordings.iter().any(|e| e.name == name) {
+        return Err(user(format!(
+            "{}: already has a recording named {name:?} (give --name)",
+            mpath.display()
+        )));
+    }
+    let r = calibrated_recording(&track, &camera, a.neutral, &name, &a.subject)
+        .with_context(|| a.track.display().to_string())?;
+    std::fs::create_dir_all(&a.output).with_context(|| format!("creating {}", a.output.display()))?;
+    let entry = write_recording(&a.output, &r)?;
+    if !manifest.spec.subjects.contains(&a.subject) {
+        manifest.spec.subjects.push(a.subject.clone());
+    }
+    manifest.recordings.push(entry);
+    fba::write_atomic(&mpath, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    println!(
+        "{}: added {name} ({} frames from the neutral frame on, subject {}) → {} recordings",
+        mpath.display(),
+        r.faps.frames.len(),
+        a.subject,
+        manifest.recordings.len()
+    );
+    Ok(())
+}
+
 pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
     let data = data_dir(&a.data);
     let spec = CorpusSpec {
@@ -111,27 +273,7 @@ pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
     let recs = corpus::build_corpus(&spec, &data, &|d, _| pb.set_position(d as u64))
         .map_err(|e| user(format!("data folder {}: {e}", data.display())))?;
     pb.finish_and_clear();
-    let faps: Vec<String> = corpus::paper_fap_numbers().iter().map(|n| format!("fap{n}")).collect();
-    let phi_head: Vec<String> = (0..learn::features::TRACK_PHI_LEN).map(|i| format!("phi{i}")).collect();
-    let mut entries = Vec::new();
-    for r in &recs {
-        let base = |ext: &str| format!("{}.{ext}", r.name);
-        let e = Entry {
-            name: r.name.clone(),
-            subject: r.subject.clone(),
-            view: r.view,
-            fap: base("fap"),
-            track: base("track.json"),
-            phi: base("phi.csv"),
-            psi: base("psi.csv"),
-        };
-        fba::fapfile::write(&a.output.join(&e.fap), &r.faps, fba::Dialect::Mpeg4)?;
-        fba::write_atomic(&a.output.join(&e.track), serde_json::to_string(&r.to_track())?.as_bytes())?;
-        let ts = r.training_sequence()?;
-        fba::write_atomic(&a.output.join(&e.phi), csv(&ts.phi, &phi_head).as_bytes())?;
-        fba::write_atomic(&a.output.join(&e.psi), csv(&ts.psi, &faps).as_bytes())?;
-        entries.push(e);
-    }
+    let entries = recs.iter().map(|r| write_recording(&a.output, r)).collect::<anyhow::Result<Vec<_>>>()?;
     let manifest = Manifest { format: MANIFEST_FORMAT.into(), spec, recordings: entries };
     fba::write_atomic(&a.output.join("corpus.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     let frames: usize = recs.iter().map(|r| r.faps.frames.len()).sum();
@@ -317,7 +459,7 @@ fn test_splits(
             t.post = best.1.clone();
             scores.push((d.name().to_string(), corpus::evaluate(&t, &rs)?));
         }
-        scores.push((format!("shipped: {} + gains", tm.decoder), corpus::evaluate(tm, &rs)?));
+        scores.push((format!("shipped: {} + dead zones, gains", tm.decoder), corpus::evaluate(tm, &rs)?));
         let zero: Vec<_> = rs
             .iter()
             .map(|r| (nalgebra::DMatrix::zeros(r.faps.frames.len(), r.psi().ncols()), r.psi()))
@@ -406,16 +548,17 @@ pub fn run_train(a: &TrainMapperArgs) -> anyhow::Result<()> {
         .collect();
     print_scores(&named);
     println!(
-        "\nchosen: {} (smoothing σ = {} frames, neutral anchoring {}, ridge λ per FAP, mean {:.0}); with per-FAP gains \
-         (chosen on the same held-out recordings, {} of {} FAPs shrunk to 0):",
+        "\nchosen: {} (smoothing σ = {} frames, neutral anchoring {}, ridge λ per FAP, mean {:.0}); with per-FAP dead zones \
+         and gains (chosen on the same held-out recordings, {} of {} FAPs shrunk to 0, {} with a dead zone):",
         tm.decoder,
         rep.post.smooth_sigma_frames,
         rep.post.anchor_neutral,
         tm.config.ridge_lambda,
         rep.post.gains.iter().filter(|g| **g == 0.0).count(),
-        rep.post.gains.len()
+        rep.post.gains.len(),
+        rep.post.dead_zones.iter().filter(|t| **t > 0.0).count()
     );
-    print_scores(&[(format!("{} + gains", tm.decoder), rep.chosen.clone())]);
+    print_scores(&[(format!("{} + dead zones, gains", tm.decoder), rep.chosen.clone())]);
     if a.final_all {
         let all: Vec<Recording> = train.iter().chain(&held).cloned().collect();
         let tr: Vec<_> = all.iter().map(|r| r.training_sequence()).collect::<Result<_, _>>()?;

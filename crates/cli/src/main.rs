@@ -69,6 +69,8 @@ enum Command {
     TrainShapePca(cmd_track::TrainShapePcaArgs),
     /// Write a synthetic landmark/FAP corpus (paper §IV training data); train-mapper learns from it.
     Synth(cmd_learn::SynthArgs),
+    /// Add a calibrated recording to a training corpus (the paper's route: 2-D track → 3-D → FAPs).
+    AddRecording(cmd_learn::AddRecordingArgs),
     /// Train the camera-free landmark → FAP mapper (ISODATA, HMM, per-state MLP) with a report.
     TrainMapper(cmd_learn::TrainMapperArgs),
     /// Landmark track JSON → FAPs by the learned mapper (gaps bridged by the HMM or marked).
@@ -94,6 +96,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::EvalLandmarks(a) => cmd_eval::run(&a),
         Command::TrainShapePca(a) => cmd_track::run_train(&a),
         Command::Synth(a) => cmd_learn::run_synth(&a),
+        Command::AddRecording(a) => cmd_learn::run_add_recording(&a),
         Command::TrainMapper(a) => cmd_learn::run_train(&a),
         Command::Map(a) => cmd_map::run_map(&a),
         Command::Personalize(a) => cmd_personalize::run(&a),

@@ -89,11 +89,26 @@ pub struct PostProcess {
     /// predicts worse than "stay neutral" are shrunk toward 0 (empty = all 1).
     #[serde(default)]
     pub gains: Vec<f64>,
+    /// Per-output-FAP dead zone (FAP units) applied before the gain: v → sign(v)·max(|v| − τ, 0).
+    /// FAPs that rest at 0 most of the time and move in large, brief strokes (blinks, brow raises)
+    /// otherwise carry the decoder's small noise between strokes (empty = none). Chosen with the
+    /// gains on held-out squared error.
+    #[serde(default)]
+    pub dead_zones: Vec<f64>,
 }
 
 impl Default for PostProcess {
     fn default() -> Self {
-        PostProcess { smooth_sigma_frames: 0.0, anchor_neutral: false, gains: vec![] }
+        PostProcess { smooth_sigma_frames: 0.0, anchor_neutral: false, gains: vec![], dead_zones: vec![] }
+    }
+}
+
+/// The soft threshold of [`PostProcess::dead_zones`].
+pub fn dead_zone(v: f64, tau: f64) -> f64 {
+    if tau <= 0.0 {
+        v
+    } else {
+        v.signum() * (v.abs() - tau).max(0.0)
     }
 }
 
@@ -359,6 +374,7 @@ impl TrackMapper {
             z.row(0).iter().copied().collect()
         });
         let gain = |c: usize| self.post.gains.get(c).copied().unwrap_or(1.0);
+        let shrink = |c: usize, v: f64| dead_zone(v, self.post.dead_zones.get(c).copied().unwrap_or(0.0));
         // Post-processed FAPs per frame (FAP units, before clamping), `None` where Φ is missing.
         let mut out: Vec<Option<Vec<f64>>> = vec![None; frames.len()];
         let mut states = vec![None; frames.len()];
@@ -383,7 +399,7 @@ impl TrackMapper {
             }
             let z = gaussian_smooth(&z, self.post.smooth_sigma_frames);
             for r in 0..z.nrows() {
-                out[start + r] = Some((0..f).map(|c| gain(c) * z[(r, c)]).collect());
+                out[start + r] = Some((0..f).map(|c| gain(c) * shrink(c, z[(r, c)])).collect());
                 states[start + r] = path.as_ref().map(|p| p[r]);
             }
         }
@@ -408,9 +424,10 @@ impl TrackMapper {
                             (0..f)
                                 .map(|c| {
                                     let g = gain(c);
-                                    g * e[(u, c)]
-                                        + (1.0 - w) * (ya[c] - g * e[(before, c)])
-                                        + w * (yb[c] - g * e[(after, c)])
+                                    let e = |t: usize| shrink(c, e[(t, c)]);
+                                    g * e(u)
+                                        + (1.0 - w) * (ya[c] - g * e(before))
+                                        + w * (yb[c] - g * e(after))
                                 })
                                 .collect(),
                         );

@@ -318,6 +318,10 @@ pub fn predictions(tm: &TrackMapper, recs: &[Recording]) -> Result<Vec<PsiPair>,
         .collect()
 }
 
+/// Per-FAP dead zones tried, as fractions of the FAP's held-out RMS (see
+/// [`crate::apply::PostProcess::dead_zones`]).
+pub const DEAD_ZONES: [f64; 9] = [0.0, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0];
+
 /// Per-FAP gains tried.
 pub const GAINS: [f64; 7] = [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5];
 
@@ -459,7 +463,8 @@ pub fn train_track_mapper(
     for lambda in RIDGE_LAMBDAS {
         let reg = crate::mapper::Linear::ridge(&x_all, &z_all, lambda);
         tm.mapper.global_regression = reg.clone();
-        tm.post = PostProcess { smooth_sigma_frames: 2.0, anchor_neutral: true, gains: vec![] };
+        tm.post =
+            PostProcess { smooth_sigma_frames: 2.0, anchor_neutral: true, gains: vec![], dead_zones: vec![] };
         let pairs = predictions(&tm, heldout)?;
         let mae: Vec<f64> = (0..f)
             .map(|c| {
@@ -484,7 +489,12 @@ pub fn train_track_mapper(
         for sigma in SMOOTHING_SIGMAS {
             for anchor in [false, true] {
                 tm.decoder = decoder;
-                tm.post = PostProcess { smooth_sigma_frames: sigma, anchor_neutral: anchor, gains: vec![] };
+                tm.post = PostProcess {
+                    smooth_sigma_frames: sigma,
+                    anchor_neutral: anchor,
+                    gains: vec![],
+                    dead_zones: vec![],
+                };
                 let s = evaluate(&tm, heldout)?;
                 variants.push((decoder, tm.post.clone(), s));
             }
@@ -497,20 +507,38 @@ pub fn train_track_mapper(
         .ok_or_else(|| LearnError::Data("no held-out recordings".into()))?;
     tm.decoder = best.0;
     tm.post = best.1;
-    // Per-FAP gains on the chosen decoder's held-out output.
+    // Per-FAP dead zone and gain on the chosen decoder's held-out output, jointly on squared error.
     let pairs = predictions(&tm, heldout)?;
     let f = paper_fap_numbers().len();
-    tm.post.gains = (0..f)
+    let (dead_zones, gains): (Vec<f64>, Vec<f64>) = (0..f)
         .map(|c| {
-            let err = |g: f64| -> f64 {
+            let n: usize = pairs.iter().map(|(_, t)| t.nrows()).sum();
+            let rms_true =
+                (pairs.iter().map(|(_, t)| t.column(c).norm_squared()).sum::<f64>() / n.max(1) as f64).sqrt();
+            let err = |tau: f64, g: f64| -> f64 {
                 pairs
                     .iter()
-                    .map(|(p, t)| (0..t.nrows()).map(|r| (g * p[(r, c)] - t[(r, c)]).powi(2)).sum::<f64>())
+                    .map(|(p, t)| {
+                        (0..t.nrows())
+                            .map(|r| (g * crate::apply::dead_zone(p[(r, c)], tau) - t[(r, c)]).powi(2))
+                            .sum::<f64>()
+                    })
                     .sum()
             };
-            GAINS.iter().copied().min_by(|a, b| err(*a).total_cmp(&err(*b))).unwrap_or(1.0)
+            let mut best = (0.0, 1.0, err(0.0, 1.0));
+            for tau in DEAD_ZONES.iter().map(|k| k * rms_true) {
+                for &g in &GAINS {
+                    let e = err(tau, g);
+                    if e < best.2 {
+                        best = (tau, g, e);
+                    }
+                }
+            }
+            (best.0, best.1)
         })
-        .collect();
+        .unzip();
+    tm.post.gains = gains;
+    tm.post.dead_zones = dead_zones;
     let chosen = evaluate(&tm, heldout)?;
     stage("tables II and III");
     let table = states_table(&tm.mapper, cfg, &tr, &ho, table_cs);
