@@ -418,16 +418,16 @@ impl TrackMapper {
                     let (ya, yb) = (out[before].clone(), out[after].clone());
                     let (Some(ya), Some(yb)) = (ya, yb) else { continue };
                     let span = (after - before) as f64;
-                    for u in a..=b {
+                    for (u, slot) in out.iter_mut().enumerate().take(b + 1).skip(a) {
                         let w = (u - before) as f64 / span;
-                        out[u] = Some(
+                        *slot = Some(
                             (0..f)
                                 .map(|c| {
                                     let g = gain(c);
-                                    let e = |t: usize| shrink(c, e[(t, c)]);
-                                    g * e(u)
-                                        + (1.0 - w) * (ya[c] - g * e(before))
-                                        + w * (yb[c] - g * e(after))
+                                    let ex = |t: usize| shrink(c, e[(t, c)]);
+                                    g * ex(u)
+                                        + (1.0 - w) * (ya[c] - g * ex(before))
+                                        + w * (yb[c] - g * ex(after))
                                 })
                                 .collect(),
                         );
