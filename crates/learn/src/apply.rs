@@ -568,12 +568,12 @@ mod tests {
         assert!(m.faps.frames[10].get(23).is_none(), "eyeball rotations are not output");
     }
 
-    // Gates: the built-in model's measured errors on this recording with margin (format 3,
-    // measured: 17.2 FAP units, 0.56°, err/true 0.453, eyelids err/true 0.52 and MAE 23.2; all-zero:
-    // 19.1, 4.32°, err/true 1, eyelid MAE 35.7). nMAE is not gated: this recording never moves the
+    // Gates: the built-in model's measured errors on this recording with margin (format 3 with dead
+    // zones, measured: 13.2 FAP units, 0.56°, err/true 0.469, eyelids err/true 0.53 and MAE 20.5;
+    // all-zero: 19.1, 4.32°, err/true 1, eyelid MAE 35.7). nMAE is not gated: this recording never moves the
     // cheeks, their SD floors at 1 FAP unit and a 4.5-unit MAE there alone makes nMAE 2.7 (all-zero
     // 0.34), see the crate README.
-    const GATE_TRANSLATION: f64 = 18.5;
+    const GATE_TRANSLATION: f64 = 15.5;
     const GATE_HEAD_DEGREES: f64 = 0.8;
     const GATE_REL_RMS: f64 = 0.5;
     const GATE_EYELIDS_REL: f64 = 0.65;
