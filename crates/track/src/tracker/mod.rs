@@ -504,6 +504,12 @@ impl Tracker {
         out.face_box = Some(face);
         if self.config.kalman {
             self.start(&p);
+            // the frame that starts a track reads like the frames that follow it: the filter's shape,
+            // not the raw measurement (on the closed-loop render the raw first frame's eyelids were
+            // 2.5 px more closed than the next, identical frame's, and it is often the neutral frame)
+            if let Some(shape) = self.state_shape() {
+                out.landmarks = Some(shape);
+            }
         }
     }
 
