@@ -250,6 +250,13 @@ fn selftest_end_to_end_accuracy_does_not_regress() {
     assert!(camera["overall_relative"].as_f64().unwrap() < SELFTEST_CAMERA_REL, "{camera}");
     let learned = &paths[1];
     assert!(learned["overall_relative"].as_f64().unwrap() < SELFTEST_LEARNED_REL, "{learned}");
+    // The scan's painted eyes never turn: the eyeball FAPs the irises give must stay near 0 on the
+    // frames that keep them (the gates drop implausible ones) and at least a quarter of the frames must keep them.
+    for p in [camera, learned] {
+        let gaze = p["gaze_rms_deg"].as_f64().expect("eyeball FAPs from the irises");
+        assert!(gaze < SELFTEST_GAZE_RMS_DEG, "{p}");
+        assert!(p["gaze_frames"].as_u64().unwrap() * 4 >= p["frames"].as_u64().unwrap(), "{p}");
+    }
     // With the true landmark projections, §III-E must get head and brows nearly exact.
     let exact = &paths[2];
     assert_eq!(exact["landmarks"], "exact", "{exact}");
@@ -258,10 +265,13 @@ fn selftest_end_to_end_accuracy_does_not_regress() {
     assert!(exact["overall_relative"].as_f64().unwrap() < SELFTEST_CAMERA_EXACT_REL, "{exact}");
 }
 
-// Measured 2026-12-15 with these settings (90 frames, 400 px, seed 7), after the FAP engine was pinned
-// to the extractor's feature points: camera path mean err/true 1.28 (head 0.18), learned path 0.57;
-// with exact landmarks, camera 0.34 (head 0.02, brows 0.19; it was 0.55 before the pinning). See the README's closed-loop table for the per-group figures.
+// Measured 2026-12-15 with these settings (90 frames, 400 px, seed 7), after the first frame of a
+// track started to output the filter's shape like the frames after it: camera path mean err/true
+// 0.98 (head 0.19; it was 1.28 before), learned path 0.62; with exact landmarks, camera 0.34 (head
+// 0.02, brows 0.19). Eyeballs: RMS 3.9° (camera) and 4.6° (learned) on 58 of 100 frames. See the
+// README's closed-loop table for the per-group figures.
 const SELFTEST_CAMERA_HEAD_REL: f64 = 0.4;
-const SELFTEST_CAMERA_REL: f64 = 1.55;
+const SELFTEST_CAMERA_REL: f64 = 1.25;
 const SELFTEST_LEARNED_REL: f64 = 0.8;
+const SELFTEST_GAZE_RMS_DEG: f64 = 8.0;
 const SELFTEST_CAMERA_EXACT_REL: f64 = 0.45;
