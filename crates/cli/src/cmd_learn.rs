@@ -297,7 +297,7 @@ pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
 pub struct TrainMapperArgs {
     /// Folder written by `mpeg4face synth`.
     pub data_dir: PathBuf,
-    /// Output mapper (JSON).
+    /// Output mapper: JSON, or binary (CBOR, about half the size) when the name ends in .bin.
     #[arg(short, long)]
     pub output: PathBuf,
     /// ISODATA's C (expected number of states).

@@ -203,7 +203,8 @@ impl TrackMapper {
         Self::from_bytes(BUILTIN, Path::new("<builtin>/crates/learn/models/track-mapper.json"))
     }
 
-    /// Read a mapper file (JSON), checking its format, version and shapes.
+    /// Read a mapper file, JSON or binary (CBOR, RFC 8949, as [`TrackMapper::save`] writes for a
+    /// `.bin` path; told apart by content, not by name), checking its format, version and shapes.
     pub fn load(path: &Path) -> Result<TrackMapper, LearnError> {
         let bytes = std::fs::read(path).map_err(|source| LearnError::Io { path: path.into(), source })?;
         Self::from_bytes(&bytes, path)
@@ -211,8 +212,18 @@ impl TrackMapper {
 
     fn from_bytes(bytes: &[u8], path: &Path) -> Result<TrackMapper, LearnError> {
         let corrupt = |reason: String| LearnError::Corrupt { path: path.into(), reason };
-        let value: serde_json::Value =
-            serde_json::from_slice(bytes).map_err(|e| corrupt(format!("not JSON: {e}")))?;
+        let first = bytes.iter().copied().find(|b| !b.is_ascii_whitespace());
+        let value: serde_json::Value = if first == Some(b'{') {
+            serde_json::from_slice(bytes).map_err(|e| corrupt(format!("not JSON: {e}")))?
+        } else if first.is_some_and(|b| b >> 5 == 5) {
+            // a CBOR map (major type 5): the binary form of the same document
+            ciborium::de::from_reader(bytes)
+                .map_err(|e| corrupt(format!("not a binary (CBOR) mapper: {e}")))?
+        } else {
+            return Err(corrupt(
+                "neither a JSON nor a binary (CBOR) mapper: expected the file `train-mapper` writes".into(),
+            ));
+        };
         match value.get("format").and_then(|f| f.as_str()) {
             Some(FORMAT) => {}
             Some(other) => return Err(corrupt(format!("format is {other:?}, expected {FORMAT:?}"))),
@@ -291,11 +302,18 @@ impl TrackMapper {
         Ok(())
     }
 
-    /// Write the mapper as JSON, atomically.
+    /// Write the mapper atomically: binary (CBOR, about half the size of JSON and faster to read)
+    /// when `path` ends in `.bin`, JSON otherwise.
     pub fn save(&self, path: &Path) -> Result<(), LearnError> {
-        let text =
-            serde_json::to_vec(self).map_err(|e| LearnError::Data(format!("serialising the mapper: {e}")))?;
-        fba::write_atomic(path, &text)?;
+        let bytes = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bin")) {
+            let mut out = Vec::new();
+            ciborium::ser::into_writer(self, &mut out)
+                .map_err(|e| LearnError::Data(format!("serialising the mapper: {e}")))?;
+            out
+        } else {
+            serde_json::to_vec(self).map_err(|e| LearnError::Data(format!("serialising the mapper: {e}")))?
+        };
+        fba::write_atomic(path, &bytes)?;
         Ok(())
     }
 
@@ -615,6 +633,24 @@ mod tests {
         std::fs::write(dir.path().join("x.json"), b"{\"format\": \"something else\"}").unwrap();
         let e = TrackMapper::load(&dir.path().join("x.json")).unwrap_err().to_string();
         assert!(e.contains("something else"), "{e}");
+
+        // the binary form: same model, smaller file; truncated or foreign bytes are named errors
+        let bin = dir.path().join("m.bin");
+        tm.save(&bin).unwrap();
+        let back = TrackMapper::load(&bin).unwrap();
+        assert_eq!(back.mapper.psi_mean, tm.mapper.psi_mean);
+        assert_eq!(back.post.dead_zones, tm.post.dead_zones);
+        let size = |p: &Path| std::fs::metadata(p).unwrap().len();
+        assert!(size(&bin) * 10 < size(&good) * 7, "{} vs {}", size(&bin), size(&good));
+        let bytes = std::fs::read(&bin).unwrap();
+        let cut = dir.path().join("cut.bin");
+        std::fs::write(&cut, &bytes[..bytes.len() - 1000]).unwrap();
+        let e = TrackMapper::load(&cut).unwrap_err().to_string();
+        assert!(e.contains("cut.bin") && e.contains("CBOR"), "{e}");
+        let png = dir.path().join("picture.bin");
+        std::fs::write(&png, b"\x89PNG\r\n\x1a\n....").unwrap();
+        let e = TrackMapper::load(&png).unwrap_err().to_string();
+        assert!(e.contains("picture.bin") && e.contains("neither a JSON nor a binary"), "{e}");
     }
 
     #[test]
