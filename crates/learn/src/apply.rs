@@ -641,6 +641,7 @@ mod tests {
         assert_eq!(back.mapper.psi_mean, tm.mapper.psi_mean);
         assert_eq!(back.post.dead_zones, tm.post.dead_zones);
         let size = |p: &Path| std::fs::metadata(p).unwrap().len();
+        eprintln!("mapper: {} bytes as JSON, {} as binary", size(&good), size(&bin));
         assert!(size(&bin) * 10 < size(&good) * 7, "{} vs {}", size(&bin), size(&good));
         let bytes = std::fs::read(&bin).unwrap();
         let cut = dir.path().join("cut.bin");
