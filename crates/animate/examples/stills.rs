@@ -36,10 +36,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         dir.sort();
         for p in dir {
             let (seq, _) = fba::fapfile::read(&p, fba::ReadOptions { lenient: true })?;
-            // peak: frame with the largest summed |FAP| over the face (not head/eyes)
+            // peak: frame with the largest summed |FAP| over the face (not head/eyes, not the
+            // eyelid closures), among the frames with open eyes (as scripts/stills.sh)
             let score = |f: &fba::FapFrame| {
+                if f.get(19).unwrap_or(0.0) > 512.0 {
+                    return -1.0;
+                }
                 f.present()
-                    .filter(|(n, _)| !matches!(n, 23..=26 | 48..=50))
+                    .filter(|(n, _)| !matches!(n, 19..=26 | 48..=50))
                     .map(|(_, v)| v.abs())
                     .sum::<f32>()
             };

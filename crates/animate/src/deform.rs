@@ -15,6 +15,12 @@
 //! - inner-lip (2.x) and outer-lip (8.x) FAPs of the same motion share one zone, split between them in
 //!   proportion to the distance to each point, so sending both with the same value (what a decoder
 //!   does when it copies inner to outer) moves the lip once, not twice;
+//! - the eyebrow raise/lower zones (31–36) are bands along the brow, shorter towards the eye, and
+//!   every brow field (31–38) carries the **fold** of the skin it compresses or stretches
+//!   ([`fold`]): anger's inner brows coming down and together bunch the glabella up by a few
+//!   millimetres instead of sliding the skin flat (the Xface player, these streams' origin,
+//!   shows the same streams with its brow zones' gain of 1.8 on 31/32; we keep the standard's
+//!   displacement at the feature point and add the fold around it);
 //! - **open_jaw** (3) rotates the lower face (lower-lip side, fading out above the mouth corners and
 //!   behind the jaw angles, a quarter weight at the mouth corners) about a horizontal axis through the
 //!   nose base height and the depth of the jaw angles 2.13/2.14, linearised so that 2.1 moves down
@@ -28,6 +34,7 @@
 //! Values outside the standard's range are clamped (and reported), non-finite values are ignored
 //! (and reported), so a frame never produces NaN or a torn mesh.
 
+mod fold;
 mod pin;
 
 use crate::highlevel;
@@ -75,6 +82,16 @@ pub struct FapEngine {
     pub eyes: Vec<Eyeball>,
     pub fapu: Fapu,
 }
+
+/// Depth of the brow folds ([`fold`]) in ES0: normal displacement per unit of relative area change.
+/// At anger's brows (inner brows −70 ENS down, squeeze 70 ES) the glabella compresses by about
+/// half and bunches up by about 0.03 ES0 ≈ 2 mm.
+const BROW_FOLD_DEPTH: f32 = 0.16;
+/// Radius (in ES0) of the skin patch whose area change makes the fold at a vertex.
+const BROW_FOLD_RADIUS: f32 = 0.12;
+
+/// How much shorter a brow raise/lower zone reaches straight down (towards the eye) than sideways.
+const BROW_BAND_BELOW: f32 = 0.45;
 
 /// Raised cosine falloff on `t = d / R`.
 #[inline]
@@ -365,8 +382,29 @@ impl FapEngine {
                 }
             }
         }
+        // a brow's raise/lower zone is a band along the brow: full radius sideways and upwards,
+        // BROW_BAND_BELOW shorter straight down, so a lowered brow closes on the upper lid (and
+        // folds it, see `fold`) instead of carrying the lid along
+        let brow_band = |f: FeaturePoint, r: f32, m: Mask| -> Option<Vec<f32>> {
+            let mut w = zone(f, r, m)?;
+            let (d, p) = (dist(f), pts[&f]);
+            for (v, wv) in w.iter_mut().enumerate() {
+                if *wv == 0.0 {
+                    continue;
+                }
+                let q = mesh.positions[v];
+                let down = ((p[1] - q[1]) / norm(sub(q, p)).max(1e-12)).clamp(0.0, 1.0);
+                *wv = raised_cosine(d[v] / (r * (1.0 - BROW_BAND_BELOW * down)));
+            }
+            Some(w)
+        };
         for spec in &singles {
-            let Some(mut w) = zone(spec.point, spec.radius, spec.mask) else { continue };
+            let w = if (31..=36).contains(&spec.fap) {
+                brow_band(spec.point, spec.radius, spec.mask)
+            } else {
+                zone(spec.point, spec.radius, spec.mask)
+            };
+            let Some(mut w) = w else { continue };
             let pw = point_weight(spec.point, &w);
             if pw > 1e-6 {
                 w.iter_mut().for_each(|x| *x /= pw);
@@ -374,6 +412,23 @@ impl FapEngine {
             if let Some(m) = unit_motion(spec.fap) {
                 basis[spec.fap as usize] = Some(to_field(&w, m));
             }
+        }
+
+        // --- skin folds of the brow FAPs (compressed skin bunches up, [`fold`])
+        {
+            let mut brows: Vec<(&mut SparseField, Vec<(u32, f32)>)> = Vec::new();
+            for (fap, slot) in basis.iter_mut().enumerate() {
+                let (Some(field), Some(point)) = (slot.as_mut(), fap_def(fap as u8).and_then(|d| d.point()))
+                else {
+                    continue;
+                };
+                if (31..=38).contains(&fap) {
+                    if let Some(bp) = model.binding.points.get(&point) {
+                        brows.push((field, bp.weights(mesh)));
+                    }
+                }
+            }
+            fold::add_folds(mesh, n, BROW_FOLD_DEPTH * es0, BROW_FOLD_RADIUS * es0, &mut brows);
         }
 
         // --- jaw
