@@ -10,7 +10,7 @@ mod baseline;
 use animate::{player, Camera, FaceMesh, FaceModel, FapEngine, Frame, RenderOptions, Renderer};
 use std::hint::black_box;
 use std::path::Path;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 // The vector helpers `baseline` takes from its parent module.
 use animate::mesh::{cross, dot, normalize, sub};
@@ -20,6 +20,14 @@ fn thread_cpu() -> Duration {
     // SAFETY: clock_gettime writes one timespec through a valid pointer.
     unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// Minor page faults of this process so far.
+fn minor_faults() -> i64 {
+    // SAFETY: getrusage writes one rusage through a valid pointer.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    u.ru_minflt
 }
 
 fn main() {
@@ -45,15 +53,26 @@ fn main() {
             let opts = RenderOptions { supersample: ss, ..Default::default() };
             let mut new = Renderer::new(opts);
             let mut old = baseline::Renderer::new(opts);
+            // the player's way: one frame buffer, rendered into again and again
+            let mut frame = Frame { width: 0, height: 0, rgb: Vec::new() };
             let (mut tn, mut to) = (Vec::with_capacity(n), Vec::with_capacity(n));
+            let (mut wn, mut wo) = (Vec::with_capacity(n), Vec::with_capacity(n));
+            let (mut fn_, mut fo) = (0i64, 0i64);
             for _ in 0..n {
-                let t = thread_cpu();
-                black_box(new.render(&model.mesh, &pos, &cam));
+                let (t, w, f) = (thread_cpu(), Instant::now(), minor_faults());
+                new.render_into(&model.mesh, &pos, &cam, &mut frame);
+                black_box(&frame);
                 tn.push(thread_cpu() - t);
-                let t = thread_cpu();
+                wn.push(w.elapsed());
+                fn_ += minor_faults() - f;
+                let (t, w, f) = (thread_cpu(), Instant::now(), minor_faults());
                 black_box(old.render(&model.mesh, &pos, &cam));
                 to.push(thread_cpu() - t);
+                wo.push(w.elapsed());
+                fo += minor_faults() - f;
             }
+            wn.sort();
+            wo.sort();
             tn.sort();
             to.sort();
             let ms = |d: Duration| d.as_secs_f64() * 1e3;
@@ -65,6 +84,18 @@ fn main() {
                 1e3 / nmed,
                 omin / nmin,
                 omed / nmed
+            );
+            let (nmin, nmed, omin, omed) = (ms(wn[0]), ms(wn[n / 2]), ms(wo[0]), ms(wo[n / 2]));
+            println!(
+                "{row} wall: current min {nmin:.3} ms ({:.0} fps) median {nmed:.3} ms ({:.0} fps) | \
+                 baseline min {omin:.3} ms median {omed:.3} ms | speed-up min {:.2}x median {:.2}x | \
+                 page faults per frame {:.1} vs {:.1}",
+                1e3 / nmin,
+                1e3 / nmed,
+                omin / nmin,
+                omed / nmed,
+                fn_ as f64 / n as f64,
+                fo as f64 / n as f64
             );
         }
     }

@@ -146,7 +146,15 @@ impl FaceMesh {
 
     /// Smooth per-vertex normals (area-weighted) for the given positions (same topology as `self`).
     pub fn vertex_normals(&self, positions: &[[f32; 3]]) -> Vec<[f32; 3]> {
-        let mut n = vec![[0.0f32; 3]; positions.len()];
+        let mut n = Vec::new();
+        self.vertex_normals_into(positions, &mut n);
+        n
+    }
+
+    /// [`FaceMesh::vertex_normals`] into `n`, reusing its allocation.
+    pub fn vertex_normals_into(&self, positions: &[[f32; 3]], n: &mut Vec<[f32; 3]>) {
+        n.clear();
+        n.resize(positions.len(), [0.0; 3]);
         for tri in &self.triangles {
             let [a, b, c] = tri.map(|i| positions[i as usize]);
             let fnorm = cross(sub(b, a), sub(c, a));
@@ -157,10 +165,9 @@ impl FaceMesh {
                 v[2] += fnorm[2];
             }
         }
-        for v in &mut n {
+        for v in n.iter_mut() {
             *v = normalize(*v);
         }
-        n
     }
 
     /// Undirected edges (i < j), sorted and unique.

@@ -56,6 +56,7 @@ pub fn play(
     let mut renderer = Renderer::new(options);
     let camera = face_camera(model, options.width as f32 / options.height.max(1) as f32);
     let mut pos = Vec::new();
+    let mut frame = Frame { width: 0, height: 0, rgb: Vec::new() };
     let mut report = PlayReport::default();
     let (mut t_def, mut t_ren) = (0.0f64, 0.0f64);
     for (k, f) in held_frames(seq).iter().enumerate() {
@@ -65,7 +66,7 @@ pub fn play(
         }
         t_def += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
-        let frame = renderer.render(&model.mesh, &pos, &camera);
+        renderer.render_into(&model.mesh, &pos, &camera, &mut frame);
         t_ren += t.elapsed().as_secs_f64();
         sink(k, &frame)?;
         report.frames += 1;

@@ -124,6 +124,7 @@ pub struct Renderer {
     // per-vertex scratch
     screen: Vec<[f32; 4]>, // x, y (pixels), 1/w, view-space depth
     lit: Vec<[f32; 2]>,    // Gouraud shade factor and specular term
+    normals: Vec<[f32; 3]>,
     tris: Vec<TriSetup>,
     bins: Vec<Vec<u32>>,
     // one tile's samples, N consecutive per pixel: 1/w and the triangle seen there
@@ -159,6 +160,7 @@ impl Renderer {
             options,
             screen: vec![],
             lit: vec![],
+            normals: vec![],
             tris: vec![],
             bins: vec![],
             depth: vec![],
@@ -168,11 +170,27 @@ impl Renderer {
 
     /// Render `mesh` with vertex `positions` (same topology as `mesh`, e.g. a deformed frame).
     pub fn render(&mut self, mesh: &FaceMesh, positions: &[[f32; 3]], camera: &Camera) -> Frame {
+        let mut frame = Frame { width: 0, height: 0, rgb: Vec::new() };
+        self.render_into(mesh, positions, camera, &mut frame);
+        frame
+    }
+
+    /// [`Renderer::render`] into `frame`, reusing its pixel buffer: a player that renders frame
+    /// after frame into the same [`Frame`] allocates (and zeroes) no image memory per frame.
+    pub fn render_into(
+        &mut self,
+        mesh: &FaceMesh,
+        positions: &[[f32; 3]],
+        camera: &Camera,
+        frame: &mut Frame,
+    ) {
         let o = self.options;
         let (w, h) = (o.width as usize, o.height as usize);
         self.setup(mesh, positions, camera);
         let offsets = sample_offsets(o.supersample as usize);
-        let mut rgb = vec![0u8; w * h * 3];
+        // every pixel is written below (background or resolve), so old contents need no clearing
+        let mut rgb = std::mem::take(&mut frame.rgb);
+        rgb.resize(w * h * 3, 0);
         let (tiles_x, tiles_y) = (w.div_ceil(TILE), h.div_ceil(TILE));
         let mut bins = std::mem::take(&mut self.bins);
         bins.resize_with(tiles_x * tiles_y, Vec::new);
@@ -197,7 +215,7 @@ impl Renderer {
             }
         }
         self.bins = bins;
-        Frame { width: o.width, height: o.height, rgb }
+        *frame = Frame { width: o.width, height: o.height, rgb };
     }
 
     /// Vertex transform and lighting, then the per-triangle set-up of every visible triangle.
@@ -210,7 +228,8 @@ impl Renderer {
         let u = cross(r, f);
         let focal = (h as f32 / 2.0) / (camera.fov_y_deg.to_radians() / 2.0).tan();
         let (cx, cy) = (w as f32 / 2.0, h as f32 / 2.0);
-        let world_normals = mesh.vertex_normals(positions);
+        let mut world_normals = std::mem::take(&mut self.normals);
+        mesh.vertex_normals_into(positions, &mut world_normals);
         let light = normalize(o.light);
         let half = normalize([light[0], light[1], light[2] + 1.0]);
         self.screen.clear();
@@ -230,6 +249,7 @@ impl Renderer {
             let spec = dot(nc, half).max(0.0).powi(24) * 0.12;
             self.lit.push([0.28 + 0.78 * diff, spec]);
         }
+        self.normals = world_normals;
         let textured = mesh.texture.is_some() && mesh.uv_triangles.is_some();
         self.tris.clear();
         for (t, tri) in mesh.triangles.iter().enumerate() {

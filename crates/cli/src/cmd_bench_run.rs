@@ -69,6 +69,17 @@ struct Figures {
     end_to_end_fps: f64,
 }
 
+/// The one-core render stage seen two ways: wall clock (what the stage table reports) and the
+/// rendering thread's own CPU time. On a shared machine the difference is the time the thread
+/// waited for the core (other processes), not work the renderer did.
+#[derive(Serialize, Debug, Default)]
+struct RenderCpu {
+    wall_fps: f64,
+    thread_cpu_fps: f64,
+    /// Minor page faults per rendered frame (image buffers are reused, so ≈ 0).
+    page_faults_per_frame: f64,
+}
+
 #[derive(Serialize, Debug)]
 struct BenchReport {
     video: String,
@@ -82,6 +93,7 @@ struct BenchReport {
     threads: usize,
     one_core: Figures,
     all_cores: Figures,
+    render_one_core: RenderCpu,
     peer: Option<serde_json::Value>,
     peer_note: Option<String>,
     /// Our one-core decode+track+FAPs fps / the peer's fps.
@@ -182,17 +194,25 @@ pub fn run(a: &BenchRunArgs) -> anyhow::Result<()> {
     let camera = animate::player::face_camera(&model, 1.0);
     let mut renderer = animate::Renderer::new(opts);
     let mut pos = Vec::new();
-    let (mut td, mut tr) = (0.0, 0.0);
+    let (mut td, mut tr, mut tr_cpu, mut tr_faults) = (0.0, 0.0, 0.0, 0i64);
+    let mut img = animate::Frame { width: 0, height: 0, rgb: Vec::new() };
     let mut checksum = 0u64;
     for f in &held {
         let t = Instant::now();
         engine.deform(f, &mut pos);
         td += t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let img = renderer.render(&model.mesh, &pos, &camera);
+        let (t, c, pf) = (Instant::now(), thread_cpu_seconds(), minor_faults());
+        renderer.render_into(&model.mesh, &pos, &camera, &mut img);
         tr += t.elapsed().as_secs_f64();
+        tr_cpu += thread_cpu_seconds() - c;
+        tr_faults += minor_faults() - pf;
         checksum = checksum.wrapping_add(img.rgb[img.rgb.len() / 2] as u64);
     }
+    let render_cpu = RenderCpu {
+        thread_cpu_fps: if tr_cpu > 0.0 { held.len() as f64 / tr_cpu } else { 0.0 },
+        wall_fps: if tr > 0.0 { held.len() as f64 / tr } else { 0.0 },
+        page_faults_per_frame: tr_faults as f64 / held.len().max(1) as f64,
+    };
     let n = held.len();
     let one = figures(decode, track_t, faps_t, StageTime::new(td, n), StageTime::new(tr, n));
 
@@ -203,10 +223,11 @@ pub fn run(a: &BenchRunArgs) -> anyhow::Result<()> {
         .map(|chunk| {
             let mut r = animate::Renderer::new(opts);
             let mut pos = Vec::new();
+            let mut img = animate::Frame { width: 0, height: 0, rgb: Vec::new() };
             let mut s = 0u64;
             for f in chunk {
                 engine.deform(f, &mut pos);
-                let img = r.render(&model.mesh, &pos, &camera);
+                r.render_into(&model.mesh, &pos, &camera, &mut img);
                 s = s.wrapping_add(img.rgb[img.rgb.len() / 2] as u64);
             }
             s
@@ -260,6 +281,7 @@ pub fn run(a: &BenchRunArgs) -> anyhow::Result<()> {
         speedup_vs_peer_with_render: peer_fps.map(|p| one.end_to_end_fps / p),
         one_core: one,
         all_cores: all,
+        render_one_core: render_cpu,
         peer: peer_json,
         peer_note,
     };
@@ -269,6 +291,32 @@ pub fn run(a: &BenchRunArgs) -> anyhow::Result<()> {
         print(&report);
     }
     Ok(())
+}
+
+/// CPU time of the calling thread (user + system), seconds; 0 where the platform has no such clock.
+fn thread_cpu_seconds() -> f64 {
+    #[cfg(target_os = "linux")]
+    {
+        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: clock_gettime writes one timespec through a valid pointer.
+        unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+    }
+    #[cfg(not(target_os = "linux"))]
+    0.0
+}
+
+/// Minor page faults of the process so far (0 where unavailable).
+fn minor_faults() -> i64 {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: getrusage fills one zero-initialised rusage through a valid pointer.
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+        u.ru_minflt
+    }
+    #[cfg(not(target_os = "linux"))]
+    0
 }
 
 fn figures(
@@ -311,6 +359,11 @@ fn print(r: &BenchReport) {
     for (name, get) in rows {
         println!("{:28} {:>12.1} {:>12.1}", name, get(&r.one_core), get(&r.all_cores));
     }
+    let rc = &r.render_one_core;
+    println!(
+        "render, one core: {:.1} fps wall clock, {:.1} fps of the thread's CPU time, {:.1} page faults/frame",
+        rc.wall_fps, rc.thread_cpu_fps, rc.page_faults_per_frame
+    );
     match (&r.peer, &r.peer_note) {
         (Some(p), _) => {
             println!(
