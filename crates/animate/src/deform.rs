@@ -84,11 +84,12 @@ pub struct FapEngine {
 }
 
 /// Depth of the brow folds ([`fold`]) in ES0: normal displacement per unit of relative area change.
-/// At anger's brows (inner brows −70 ENS down, squeeze 70 ES) the glabella compresses by about
-/// half and bunches up by about 0.03 ES0 ≈ 2 mm.
-const BROW_FOLD_DEPTH: f32 = 0.16;
+/// At anger's brows (inner brows −70 ENS down, squeeze 70 ES) the glabella bunches up by 2.2 mm
+/// on the james scan and 2.6 mm on the canonical face (`tests/xface_anger.rs`); the strain is
+/// averaged over BROW_FOLD_RADIUS so that a dense mesh does not fold sharper than a coarse one.
+const BROW_FOLD_DEPTH: f32 = 0.12;
 /// Radius (in ES0) of the skin patch whose area change makes the fold at a vertex.
-const BROW_FOLD_RADIUS: f32 = 0.12;
+const BROW_FOLD_RADIUS: f32 = 0.2;
 
 /// How much shorter a brow raise/lower zone reaches straight down (towards the eye) than sideways.
 const BROW_BAND_BELOW: f32 = 0.45;

@@ -48,7 +48,7 @@ fn check(model: &FaceModel) {
     assert!(closer > 0.12, "{name}: inner brows closer by only {closer:.3} ES0");
 
     // the glabella (the skin within 0.1 ES0 of the midpoint between the inner brows) bunches
-    // forwards: today's fold puts it about 0.05 ES0 ≈ 3 mm out; a sliding-only field leaves it flat
+    // forwards: the fold puts it about 0.04 ES0 ≈ 2.5 mm out; a sliding-only field leaves it flat
     let mid = [0, 1, 2].map(|k| 0.5 * (l0[k] + r0[k]));
     let near: Vec<usize> = (0..model.skin_vertices)
         .filter(|&v| {
@@ -66,6 +66,16 @@ fn check(model: &FaceModel) {
     // and no further than a fold can (a few millimetres, not a horn)
     let most = near.iter().map(|&v| pos[v][2] - neutral[v][2]).fold(0.0f32, f32::max) / es0;
     assert!(most < 0.12, "{name}: the glabella bulges {most:.3} ES0");
+    eprintln!(
+        "{name}: inner brows down {:.2} / {:.2} mm, closer by {:.2} mm; glabella forwards {:.2} mm (at most {:.2} mm) \
+         over {} vertices (mm = ES0 / 65)",
+        (l0[1] - l1[1]) / es0 * 65.0,
+        (r0[1] - r1[1]) / es0 * 65.0,
+        closer * 65.0,
+        forward * 65.0,
+        most * 65.0,
+        near.len()
+    );
 }
 
 #[test]
