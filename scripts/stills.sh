@@ -13,13 +13,19 @@ for model in james canonical; do
     fap="$DATA/fap/xface/$name.fap"
     [ -f "$fap" ] || fap=$(ls "$DATA"/fap/xface/*"${name%_for}"*.fap | head -1)
     "$BIN" fap convert "$fap" -o "$TMP/$name.csv" >/dev/null
-    # the peak frame: largest sum of |FAP| over the expression's low-level FAPs — not the head and
-    # eyeball rotations (angles, in much larger units) nor the eyelid closures (blinks) — among the
-    # frames where the eyes are open (close_t_l_eyelid below half the iris)
+    # the expression's peak frame: largest sum of |FAP| over the expression's low-level FAPs — not
+    # the head and eyeball rotations (angles, in much larger units) nor the eyelid closures (blinks)
+    # — less half the sum over the FAPs speech drives (jaw opening, vertical lip motion), so the
+    # still shows the expression rather than a syllable; among the frames where the eyes are open
+    # (close_t_l_eyelid below half the iris)
     peak=$(grep -v '^#' "$TMP/$name.csv" | awk -F, '
-      NR == 1 { for (i = 3; i <= NF; i++) { skip[i] = ($i ~ /eyeball|^head_|eyelid/); if ($i == "close_t_l_eyelid") lid = i } next }
+      NR == 1 { for (i = 3; i <= NF; i++) {
+                  skip[i] = ($i ~ /eyeball|^head_|eyelid/)
+                  speech[i] = ($i ~ /^(open_jaw|lower_t_midlip|raise_b_midlip|lower_t_lip_|raise_b_lip_)/)
+                  if ($i == "close_t_l_eyelid") lid = i }
+                best = -1e9; next }
       { if (lid && $lid > 512) next
-        s = 0; for (i = 3; i <= NF; i++) if (!skip[i]) { v = $i; if (v < 0) v = -v; s += v }
+        s = 0; for (i = 3; i <= NF; i++) if (!skip[i]) { v = $i; if (v < 0) v = -v; s += speech[i] ? -0.5 * v : v }
         if (s > best) { best = s; f = NR - 2 } }
       END { print f + 0 }')
     mkdir -p "$TMP/$model-$name"
