@@ -38,20 +38,41 @@ fn main() -> anyhow::Result<()> {
             |i: &image::RgbImage| Frame { width: i.width(), height: i.height(), rgb: i.as_raw().clone() };
         im(&scene.front).save_png(&dir.join("front.png"))?;
         im(&scene.side).save_png(&dir.join("side.png"))?;
+        let mut f = im(&scene.side);
+        let side68: Vec<[f32; 2]> =
+            scene.truth68.iter().map(|p| eval::project(&scene.side_cam, scene.options, *p)).collect();
+        animate::compose::draw_points(&mut f, &side68, 2.0, [0, 255, 0]);
+        f.save_png(&dir.join("side-landmarks.png"))?;
         for (name, _, f) in &scene.views {
             f.save_png(&dir.join(format!("scan-{name}.png")))?;
         }
     }
     let generic = FaceModel::canonical(&data)?;
-    let rows: [(&str, Options, &[[f32; 2]]); 4] = [
+    let rows: [(&str, Options, &[[f32; 2]]); 6] = [
         ("generic (no fit)", Options { global: false, local: false, ..Default::default() }, &detected),
         ("global scale only", Options { local: false, ..Default::default() }, &detected),
+        ("global + local, no ear", Options { ear: false, ..Default::default() }, &detected),
+        (
+            "... no ear, true 2-D landmarks",
+            Options { ear: false, ..Default::default() },
+            &scene.front_truth68,
+        ),
         ("global + local", Options::default(), &detected),
         ("global + local, true 2-D landmarks", Options::default(), &scene.front_truth68),
     ];
     println!(
-        "{:<36} {:>9} {:>9} {:>9} {:>9} | {:>8} {:>6} | {:>8} {:>6}",
-        "model", "mean mm", "rms mm", "max mm", "rms z mm", "MAE R45", "IoU", "MAE L45", "IoU"
+        "{:<36} {:>7} {:>7} {:>7} {:>8} {:>15} {:>15} | {:>7} {:>5} | {:>7} {:>5}",
+        "model",
+        "mean mm",
+        "rms mm",
+        "max mm",
+        "rms z mm",
+        "contour rms/max",
+        "inner rms/max",
+        "MAE R45",
+        "IoU",
+        "MAE L45",
+        "IoU"
     );
     let mut pictures: Vec<(String, Frame)> = vec![];
     for (name, opts, pts) in rows {
@@ -59,12 +80,16 @@ fn main() -> anyhow::Result<()> {
         let (fit, s) = eval::run(&scene, &generic, pts, &opts)?;
         let l = s.landmarks;
         println!(
-            "{:<36} {:>9.2} {:>9.2} {:>9.2} {:>9.2} | {:>8.1} {:>6.3} | {:>8.1} {:>6.3}   ({:.1} s; scale {:.3} {:.3} {:.3})",
+            "{:<36} {:>7.2} {:>7.2} {:>7.2} {:>8.2} {:>7.2}/{:<7.2} {:>7.2}/{:<7.2} | {:>7.1} {:>5.3} | {:>7.1} {:>5.3}   ({:.1} s; scale {:.3} {:.3} {:.3})",
             name,
             l.mean_mm,
             l.rms_mm,
             l.max_mm,
             l.rms_depth_mm,
+            l.contour_rms_mm,
+            l.contour_max_mm,
+            l.inner_rms_mm,
+            l.inner_max_mm,
             s.views[0].mae,
             s.views[0].iou,
             s.views[1].mae,
@@ -74,6 +99,15 @@ fn main() -> anyhow::Result<()> {
             fit.report.scale[1],
             fit.report.scale[2],
         );
+        if let Some(e) = fit.report.ear_depth_shift {
+            println!(
+                "  ear found at {:?}: sides moved by {e:.3} of the half-width",
+                fit.points
+                    .side
+                    .as_ref()
+                    .and_then(|s| s.profile.get(&animate::personalize::profile::ProfileFeature::Ear))
+            );
+        }
         for w in &fit.report.warnings {
             println!("  warning: {w}");
         }

@@ -39,6 +39,11 @@ pub struct Scene {
     pub options: RenderOptions,
     /// The 68 scan landmarks projected into the frontal image (for an oracle run without detector).
     pub front_truth68: Vec<[f32; 2]>,
+    /// The 68 scan landmarks (scan frame, mm).
+    pub truth68: Vec<[f32; 3]>,
+    /// The cameras of the two photos.
+    pub front_cam: Camera,
+    pub side_cam: Camera,
 }
 
 /// Camera at yaw `deg` (0 = frontal, −90 = on the subject's right) around `c` at distance `d`.
@@ -84,7 +89,8 @@ pub fn james_scene(data: &Path, size: u32) -> Result<Scene> {
     let mut r = Renderer::new(options);
     let pos = &scan.mesh.positions;
     let front = to_image(&r.render(&scan.mesh, pos, &front_cam));
-    let side = to_image(&r.render(&scan.mesh, pos, &yaw_camera(c, d, -90.0)));
+    let side_cam = yaw_camera(c, d, -90.0);
+    let side = to_image(&r.render(&scan.mesh, pos, &side_cam));
     let views = [("right45", -45.0), ("left45", 45.0)]
         .iter()
         .map(|(n, a)| {
@@ -93,7 +99,7 @@ pub fn james_scene(data: &Path, size: u32) -> Result<Scene> {
         })
         .collect();
     let front_truth68 = lm.iter().map(|p| project(&front_cam, options, *p)).collect();
-    Ok(Scene { scan, front, side, truth, views, options, front_truth68 })
+    Ok(Scene { scan, front, side, truth, views, options, front_truth68, truth68: lm, front_cam, side_cam })
 }
 
 /// Pixel of a world point in a camera (same model as the renderer).
@@ -166,6 +172,17 @@ pub struct LandmarkError {
     pub max_mm: f32,
     /// RMS of the depth (z) component alone, after alignment.
     pub rms_depth_mm: f32,
+    /// RMS and max over the face contour (FDPs 2.1, 2.10–2.14: chin and jaw line, iBUG 4–12).
+    pub contour_rms_mm: f32,
+    pub contour_max_mm: f32,
+    /// RMS and max over the inner face (eyes, brows, nose, mouth).
+    pub inner_rms_mm: f32,
+    pub inner_max_mm: f32,
+}
+
+/// Whether an FDP is on the face contour (chin and jaw line) rather than the inner face.
+pub fn is_contour(f: &FeaturePoint) -> bool {
+    f.group == 2 && (f.index == 1 || f.index >= 10)
 }
 
 /// Photometric error of one unseen view.
@@ -204,12 +221,22 @@ pub fn score(scene: &Scene, model: &FaceModel) -> Scored {
         v.sort_by(|a, b| b.0.total_cmp(&a.0));
         eprintln!("worst: {:?}", &v[..6.min(v.len())]);
     }
+    let region = |contour: bool| {
+        let v: Vec<f32> =
+            keys.iter().zip(&d).filter(|(f, _)| is_contour(f) == contour).map(|x| *x.1).collect();
+        let rms = (v.iter().map(|x| x * x).sum::<f32>() / v.len().max(1) as f32).sqrt();
+        (rms, v.iter().copied().fold(0.0, f32::max))
+    };
     let landmarks = LandmarkError {
         points: d.len(),
         mean_mm: d.iter().sum::<f32>() / n,
         rms_mm: (d.iter().map(|x| x * x).sum::<f32>() / n).sqrt(),
         max_mm: d.iter().copied().fold(0.0, f32::max),
         rms_depth_mm: (errs.iter().map(|e| e[2] * e[2]).sum::<f32>() / n).sqrt(),
+        contour_rms_mm: region(true).0,
+        contour_max_mm: region(true).1,
+        inner_rms_mm: region(false).0,
+        inner_max_mm: region(false).1,
     };
     let mut mesh = model.mesh.clone();
     mesh.transform(&align);

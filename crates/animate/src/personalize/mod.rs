@@ -16,6 +16,10 @@
 //!    spread over the mesh by a 3-D biharmonic spline through all organs' points (eyes, brows, nose,
 //!    mouth, chin, face contour); then the residual depth of every profile feature against the warped
 //!    model's silhouette is spread by a compactly supported (Wendland) spline around the midline.
+//!    Last, the face's sides: the ear found on the profile ([`profile::find_ear`], or given) says how
+//!    far behind the subnasale the face wraps back to the ear; against where an average face of the
+//!    same width has it ([`EAR_DEPTH_BEHIND_SUBNASALE`]) that gives a depth shift Δ at the ears, spread
+//!    as Δ·(|x − x_mid| / half-width)² so the midline profile stays as fitted.
 //!    Vertices move, topology does not: the FDP binding (vertex / blend / surface points) stays valid and
 //!    the personal face animates like the generic one. Free-position points (7.1) move with the warp.
 //! 4. **Multi-direction texture mapping** ([`texture`]): a texture atlas in the model's UV layout, each
@@ -66,6 +70,13 @@ pub const DEPTH_FEATURES: [ProfileFeature; 7] = [
     ProfileFeature::Chin,
 ];
 
+/// Depth of the ear's front (tragion) behind the subnasale, in bitragion widths: adult norms put
+/// the tragion ≈ 96 mm behind the subnasale for a ≈ 145 mm bitragion width (Farkas, "Anthropometry
+/// of the head and face", 1994; depth from the t–sn distance less its width and height components).
+/// The generic meshes end in front of the ear (MediaPipe's 234 / 454, bound to FDP 10.10 / 10.9,
+/// are on the cheek), so the ear seen on the profile is compared with this norm, not with a vertex.
+pub const EAR_DEPTH_BEHIND_SUBNASALE: f32 = 0.66;
+
 /// The points file of `mpeg4face personalize` (written with the detected points, read back with
 /// `--points` so a user can correct any of them): pixel coordinates, x right, y down, 0-based.
 /// ```json
@@ -74,7 +85,8 @@ pub const DEPTH_FEATURES: [ProfileFeature; 7] = [
 ///              "profile": { "nose_tip": [x, y], "subnasale": [x, y], ... } } }
 /// ```
 /// Profile names: forehead, nose_bridge, nose_tip, subnasale, upper_lip, stomion, lower_lip,
-/// chin_sulcus, chin. Anything missing in an override file is detected.
+/// chin_sulcus, chin, and ear (the ear's front edge, behind the cheek). Anything missing in an
+/// override file is detected.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PointsFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -137,11 +149,20 @@ pub struct Options {
     pub atlas_size: u32,
     /// Background separation threshold of the side photo (RGB distance from the border colour).
     pub segment_threshold: f32,
+    /// Set the depth of the face's sides from the ear on the profile (when one is found or given).
+    pub ear: bool,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { global: true, local: true, texture: true, atlas_size: 1024, segment_threshold: 40.0 }
+        Options {
+            global: true,
+            local: true,
+            texture: true,
+            atlas_size: 1024,
+            segment_threshold: 40.0,
+            ear: true,
+        }
     }
 }
 
@@ -225,6 +246,9 @@ pub struct FitReport {
     /// RMS depth (model units) of the subject's profile features from the global fit.
     pub profile_depth_rms_global: f32,
     pub facing: Option<Facing>,
+    /// How far the ear moved the face's sides back (−) or forward, relative to the half-width
+    /// between the ears; None when no ear was found (the sides keep the generic face's depth).
+    pub ear_depth_shift: Option<f32>,
     pub warnings: Vec<String>,
 }
 
@@ -434,6 +458,38 @@ pub fn personalize(
             }
         }
     }
+    // the side depth from the ear: the face wraps back to where the ear meets it
+    let ear_fdp = if smap.visible_sign() < 0.0 { fp(10, 10) } else { fp(10, 9) };
+    let fdp_now = binding.positions(&mesh);
+    if let (true, Some(e), Some(m), Some(l), Some(r)) = (
+        opts.local && opts.ear,
+        subj_yz.get(&ProfileFeature::Ear),
+        fdp_now.get(&ear_fdp),
+        fdp_now.get(&fp(10, 9)),
+        fdp_now.get(&fp(10, 10)),
+    ) {
+        let (xm, xe) = (0.5 * (l[0] + r[0]), 0.5 * (l[0] - r[0]).abs());
+        // where an average face of this width has its ear: the generic mesh ends in front of it
+        let sn = fdp_now.get(&fp(9, 15)).map_or(m[2] + EAR_DEPTH_BEHIND_SUBNASALE * 2.0 * xe, |p| p[2]);
+        let expected = sn - EAR_DEPTH_BEHIND_SUBNASALE * 2.0 * xe;
+        let delta = e[1] - expected;
+        let _ = m;
+        report.ear_depth_shift = Some(delta / xe.max(1e-6));
+        if xe > 0.0 && delta.abs() < 0.6 * xe {
+            let warp = |p: &mut [f32; 3]| {
+                let t = ((p[0] - xm).abs() / xe).min(1.3);
+                p[2] += delta * t * t;
+            };
+            mesh.positions.iter_mut().for_each(warp);
+            free.iter_mut().for_each(|(_, p)| warp(p));
+        } else {
+            report.warnings.push(format!(
+                "the ear found on the side photo lies {:.0}% of the face's half-width from the generic \
+                 face's: ignored (correct \"ear\" in the points file if it is right)",
+                100.0 * delta.abs() / xe.max(1e-6)
+            ));
+        }
+    }
     for (f, p) in free {
         binding.points.insert(f, BoundPoint::Position { position: p });
     }
@@ -484,6 +540,11 @@ pub fn side_profile(side: &RgbImage, side_points: Option<&SidePoints>, threshold
     if let Some(s) = side_points {
         for (f, p) in &s.profile {
             prof.points.insert(*f, *p);
+        }
+    }
+    if !prof.points.contains_key(&ProfileFeature::Ear) {
+        if let Some(e) = profile::find_ear(side, &mask, &prof) {
+            prof.points.insert(ProfileFeature::Ear, e);
         }
     }
     profile::check_profile(&prof, "side photo")?;

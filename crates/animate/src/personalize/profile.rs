@@ -57,9 +57,13 @@ pub enum ProfileFeature {
     LowerLip,
     ChinSulcus,
     Chin,
+    /// The ear's front edge where it meets the face (FDP 10.9 / 10.10), found behind the cheek
+    /// ([`find_ear`]); not a point of the front contour.
+    Ear,
 }
 
 impl ProfileFeature {
+    /// The features on the silhouette's front contour, top to bottom.
     pub const ALL: [ProfileFeature; 9] = [
         ProfileFeature::Forehead,
         ProfileFeature::NoseBridge,
@@ -414,6 +418,127 @@ fn features(
     Profile { facing, points: pts }
 }
 
+/// The ear on a side photo (paper §V lists it among the profile feature points, "if visible"): the
+/// front edge of the skin-coloured blob that lies behind the cheek, past the hair of the sideburn,
+/// at the heights between the nose bridge and a little below the subnasale (where ears sit).
+///
+/// Skin is told from hair and background by the cheek's own colour (median of a patch below the
+/// eye, one to two nose–bridge-to-subnasale spans behind the nose tip): same chromaticity within
+/// 0.035 and at least 45% of its brightness. Walking each row of the band backwards from the front
+/// contour, the face's skin must end in a non-skin gap (hair) of at least 12% of that span, after
+/// which a skin run of at least 20% of it is the ear; its start is the ear's front edge. The longest
+/// block of consecutive rows with such a run whose front edges agree (within 15%) must cover 40%
+/// of the span, else no ear is reported (covered by hair, or not separated from the cheek): then the
+/// fit keeps the generic face's side depth, and the point can be given in the points file. Returns the
+/// front edge (median over the block) at the block's middle row.
+pub fn find_ear(img: &RgbImage, mask: &Mask, p: &Profile) -> Option<[f32; 2]> {
+    use ProfileFeature as F;
+    let (bridge, tip, sub) =
+        (p.points.get(&F::NoseBridge)?, p.points.get(&F::NoseTip)?, p.points.get(&F::Subnasale)?);
+    let span = sub[1] - bridge[1];
+    if !(span > 8.0) || mask.width != img.width() as usize || mask.height != img.height() as usize {
+        return None;
+    }
+    // backwards = away from where the face points
+    let back: f32 = if p.facing == Facing::Right { -1.0 } else { 1.0 };
+    let (w, h) = (mask.width as i64, mask.height as i64);
+    let px = |x: i64, y: i64| -> Option<[f32; 3]> {
+        (x >= 0 && y >= 0 && x < w && y < h && mask.get(x as usize, y as usize))
+            .then(|| img.get_pixel(x as u32, y as u32).0.map(|c| c as f32))
+    };
+    let mut cheek = vec![];
+    for y in (tip[1] - 0.3 * span) as i64..=(tip[1] + 0.3 * span) as i64 {
+        for d in (1.2 * span) as i64..=(1.8 * span) as i64 {
+            if let Some(c) = px((tip[0] + back * d as f32) as i64, y) {
+                cheek.push(c);
+            }
+        }
+    }
+    if cheek.len() < 20 {
+        return None;
+    }
+    let med = |k: usize| {
+        let mut v: Vec<f32> = cheek.iter().map(|c| c[k]).collect();
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    let c0 = [med(0), med(1), med(2)];
+    let s0 = c0.iter().sum::<f32>().max(1.0);
+    let skin = |c: [f32; 3]| {
+        let s = c.iter().sum::<f32>().max(1.0);
+        let d = ((c[0] / s - c0[0] / s0).powi(2) + (c[1] / s - c0[1] / s0).powi(2)).sqrt();
+        d < 0.045 && s > 0.45 * s0
+    };
+    let dark = |c: [f32; 3]| !skin(c) && c.iter().sum::<f32>() < 0.45 * s0;
+    let (gap_min, run_min) = ((0.12 * span).max(2.0) as i64, (0.2 * span).max(3.0) as i64);
+    let mut edges: Vec<(i64, Option<f32>)> = vec![];
+    for y in bridge[1] as i64..=(sub[1] + 0.6 * span) as i64 {
+        if y < 0 || y >= h {
+            continue;
+        }
+        // the front contour of this row
+        let row = &mask.data[y as usize * mask.width..(y as usize + 1) * mask.width];
+        let front = if back < 0.0 { row.iter().rposition(|&b| b) } else { row.iter().position(|&b| b) };
+        let Some(front) = front else { continue };
+        // start behind the eye, which is a dark gap of its own
+        let (start, earliest) = ((tip[0] + back * 1.2 * span) as i64, tip[0] + back * 1.6 * span);
+        let mut x = if back < 0.0 { start.min(front as i64) } else { start.max(front as i64) };
+        let (mut gap, mut run, mut seen_gap, mut found) = (0, 0, false, None);
+        while x >= 0 && x < w {
+            match px(x, y) {
+                None => break,
+                Some(c) if !dark(c) => {
+                    run += 1;
+                    let edge = (x - back as i64 * (run - 1)) as f32;
+                    if seen_gap && run >= run_min && back * (edge - earliest) >= 0.0 {
+                        found = Some(edge);
+                        break;
+                    }
+                    gap = 0;
+                }
+                Some(_) => {
+                    gap += 1;
+                    run = 0;
+                    if gap >= gap_min {
+                        seen_gap = true;
+                    }
+                }
+            }
+            x += back as i64;
+        }
+        edges.push((y, found));
+    }
+    // the longest block of rows with agreeing front edges
+    let tol = 0.15 * span;
+    let mut best: &[(i64, Option<f32>)] = &[];
+    let mut i = 0;
+    while i < edges.len() {
+        let Some(x0) = edges[i].1 else {
+            i += 1;
+            continue;
+        };
+        let mut j = i + 1;
+        let mut last = x0;
+        while j < edges.len() {
+            match edges[j].1 {
+                Some(x) if (x - last).abs() <= tol => last = x,
+                _ => break,
+            }
+            j += 1;
+        }
+        if j - i > best.len() {
+            best = &edges[i..j];
+        }
+        i = j;
+    }
+    if (best.len() as f32) < 0.15 * span {
+        return None;
+    }
+    let mut xs: Vec<f32> = best.iter().filter_map(|e| e.1).collect();
+    xs.sort_by(f32::total_cmp);
+    Some([xs[xs.len() / 2], best[best.len() / 2].0 as f32])
+}
+
 /// Check that a profile has the features the fit needs, in top-to-bottom order.
 pub fn check_profile(p: &Profile, what: &str) -> Result<()> {
     let missing: Vec<String> = ProfileFeature::REQUIRED
@@ -430,7 +555,8 @@ pub fn check_profile(p: &Profile, what: &str) -> Result<()> {
             ),
         ));
     }
-    let ys: Vec<(ProfileFeature, f32)> = p.points.iter().map(|(f, q)| (*f, q[1])).collect();
+    let ys: Vec<(ProfileFeature, f32)> =
+        p.points.iter().filter(|(f, _)| **f != ProfileFeature::Ear).map(|(f, q)| (*f, q[1])).collect();
     for w in ys.windows(2) {
         if w[1].1 < w[0].1 {
             return Err(AnimateError::invalid(
@@ -485,6 +611,34 @@ mod tests {
             assert!(y(ProfileFeature::Subnasale) > 205.0 && y(ProfileFeature::Subnasale) < 248.0);
             check_profile(&p, "test").unwrap();
         }
+    }
+
+    /// The synthetic profile painted as a photo: skin, hair behind the cheek, optionally an ear in it.
+    fn photo(ear: bool) -> RgbImage {
+        let m = silhouette(Facing::Right);
+        RgbImage::from_fn(m.width as u32, m.height as u32, |x, y| {
+            let (xf, yf) = (x as f32, y as f32);
+            if !m.get(x as usize, y as usize) {
+                image::Rgb([120, 170, 220])
+            } else if ear && ((xf - 66.0) / 16.0).powi(2) + ((yf - 220.0) / 30.0).powi(2) < 1.0 {
+                image::Rgb([200, 140, 110])
+            } else if x < 100 {
+                image::Rgb([40, 30, 25])
+            } else {
+                image::Rgb([190, 135, 105])
+            }
+        })
+    }
+
+    #[test]
+    fn finds_the_ear_behind_the_hair_of_the_cheek() {
+        let img = photo(true);
+        let mask = segment_photo(&img, 40.0).unwrap();
+        let p = find_profile(&mask, None, "test").unwrap();
+        let e = find_ear(&img, &mask, &p).expect("an ear");
+        assert!((e[0] - 82.0).abs() < 3.0, "{e:?}");
+        assert!((195.0..245.0).contains(&e[1]), "{e:?}");
+        assert_eq!(find_ear(&photo(false), &mask, &p), None);
     }
 
     #[test]
