@@ -7,17 +7,39 @@
 //! for the generic face, global scaling only, and global + local transforms; with the projected true
 //! landmarks instead of detected ones as an oracle row. Writes pictures to OUT_DIR if given.
 
-use animate::personalize::{eval, Options};
+use animate::personalize::eval::{self, SceneCamera};
+use animate::personalize::Options;
 use animate::{FaceModel, Frame, RenderOptions, Renderer};
 use std::path::PathBuf;
 
 fn main() -> anyhow::Result<()> {
     let data = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"));
     let out = std::env::args().nth(1).map(PathBuf::from);
-    let scene = eval::james_scene(&data, 512)?;
     let predictor = track::ert::ShapePredictor::load(track::ert::ShapePredictor::default_path())?;
+    let generic = FaceModel::canonical(&data)?;
+    let cameras = [
+        ("framing camera: 25° (81 mm equivalent) at 0.76 m", SceneCamera::Framing),
+        ("orthographic (40 m away)", SceneCamera::Orthographic),
+        ("50 mm equivalent at 0.6 m", SceneCamera::Perspective { focal_35mm: 50.0, distance_mm: 600.0 }),
+    ];
+    for (title, camera) in cameras {
+        println!("\n== photos by {title}");
+        let pictures = if camera == SceneCamera::Framing { out.as_deref() } else { None };
+        scene_rows(&data, &predictor, &generic, camera, pictures)?;
+    }
+    Ok(())
+}
+
+fn scene_rows(
+    data: &std::path::Path,
+    predictor: &track::ert::ShapePredictor,
+    generic: &FaceModel,
+    camera: SceneCamera,
+    out: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    let scene = eval::james_scene_with(data, 512, camera)?;
     let rgb = scene.front.clone();
-    let det = track::detect::photo::landmarks_on_photo(&rgb, &predictor)
+    let det = track::detect::photo::landmarks_on_photo(&rgb, predictor)
         .map_err(anyhow::Error::msg)?
         .ok_or_else(|| anyhow::anyhow!("no face found in the rendered frontal image"))?;
     let detected = det.landmarks.points.clone();
@@ -28,7 +50,7 @@ fn main() -> anyhow::Result<()> {
         .sum::<f32>()
         / 68.0;
     println!("frontal landmarks: detector+ERT mean distance from the projected scan landmarks {nme:.2} px");
-    if let Some(dir) = &out {
+    if let Some(dir) = out {
         std::fs::create_dir_all(dir)?;
         let mut f = Frame { width: rgb.width(), height: rgb.height(), rgb: rgb.as_raw().clone() };
         animate::compose::draw_points(&mut f, &scene.front_truth68, 2.0, [0, 255, 0]);
@@ -47,19 +69,23 @@ fn main() -> anyhow::Result<()> {
             f.save_png(&dir.join(format!("scan-{name}.png")))?;
         }
     }
-    let generic = FaceModel::canonical(&data)?;
-    let rows: [(&str, Options, &[[f32; 2]]); 6] = [
-        ("generic (no fit)", Options { global: false, local: false, ..Default::default() }, &detected),
-        ("global scale only", Options { local: false, ..Default::default() }, &detected),
-        ("global + local, no ear", Options { ear: false, ..Default::default() }, &detected),
-        (
-            "... no ear, true 2-D landmarks",
-            Options { ear: false, ..Default::default() },
-            &scene.front_truth68,
-        ),
-        ("global + local", Options::default(), &detected),
-        ("global + local, true 2-D landmarks", Options::default(), &scene.front_truth68),
+    let known = Options { focal_35mm: camera.focal_35mm(), ..Default::default() };
+    let mut rows: Vec<(&str, Options, &[[f32; 2]])> = vec![
+        ("generic (no fit)", Options { global: false, local: false, ..known }, &detected),
+        ("global scale only", Options { local: false, ..known }, &detected),
+        ("global + local, no ear", Options { ear: false, ..known }, &detected),
+        ("... no ear, true 2-D landmarks", Options { ear: false, ..known }, &scene.front_truth68),
+        ("global + local", known, &detected),
+        ("global + local, true 2-D landmarks", known, &scene.front_truth68),
     ];
+    if known.focal_35mm.is_some() {
+        rows.push(("global + local, fit orthographic", Options { focal_35mm: None, ..known }, &detected));
+        rows.push((
+            "... no ear, fit orthographic",
+            Options { focal_35mm: None, ear: false, ..known },
+            &detected,
+        ));
+    }
     println!(
         "{:<36} {:>7} {:>7} {:>7} {:>8} {:>15} {:>15} | {:>7} {:>5} | {:>7} {:>5}",
         "model",
@@ -77,7 +103,7 @@ fn main() -> anyhow::Result<()> {
     let mut pictures: Vec<(String, Frame)> = vec![];
     for (name, opts, pts) in rows {
         let t0 = std::time::Instant::now();
-        let (fit, s) = eval::run(&scene, &generic, pts, &opts)?;
+        let (fit, s) = eval::run(&scene, generic, pts, &opts)?;
         let l = s.landmarks;
         println!(
             "{:<36} {:>7.2} {:>7.2} {:>7.2} {:>8.2} {:>7.2}/{:<7.2} {:>7.2}/{:<7.2} | {:>7.1} {:>5.3} | {:>7.1} {:>5.3}   ({:.1} s; scale {:.3} {:.3} {:.3})",

@@ -36,6 +36,13 @@ pub struct PersonalizeArgs {
     /// Generic model to personalise: canonical (default), candide, arkit, or an OBJ with a binding.
     #[arg(long, default_value = "canonical")]
     pub model: String,
+    /// Focal length of the photos' camera, 35 mm-equivalent millimetres (the image's longer side is
+    /// the frame's 36 mm); a phone's main camera is about 26, a portrait lens 50–85.
+    #[arg(long, default_value_t = personalize::DEFAULT_FOCAL_35MM)]
+    pub focal: f32,
+    /// Treat the photos as orthographic (taken from far away with a long lens) instead of `--focal`.
+    #[arg(long)]
+    pub orthographic: bool,
     /// Texture atlas size in texels.
     #[arg(long, default_value_t = 1024)]
     pub atlas_size: u32,
@@ -115,7 +122,14 @@ pub fn run(args: &PersonalizeArgs) -> anyhow::Result<()> {
         }
     };
     let side_over: Option<&SidePoints> = overrides.side.as_ref();
-    let opts = Options { atlas_size: args.atlas_size, ..Default::default() };
+    if !(args.focal.is_finite() && (5.0..=2000.0).contains(&args.focal)) {
+        return Err(user(format!(
+            "--focal {}: expected a 35 mm-equivalent focal length in 5..2000 mm",
+            args.focal
+        )));
+    }
+    let focal_35mm = (!args.orthographic).then_some(args.focal);
+    let opts = Options { atlas_size: args.atlas_size, focal_35mm, ..Default::default() };
     let fit = match personalize::personalize(&generic, &front, &front68, &side, side_over, &opts) {
         Ok(f) => f,
         Err(e) => {
@@ -176,6 +190,17 @@ pub fn run(args: &PersonalizeArgs) -> anyhow::Result<()> {
             100.0 * r.profile_tie_relative,
             points_out.display()
         );
+        match r.ear_depth_shift {
+            Some(e) => println!(
+                "ear found on the side photo: the face's sides moved {:.0}% of the half-width {}",
+                100.0 * e.abs(),
+                if e < 0.0 { "back" } else { "forward" }
+            ),
+            None => println!(
+                "no ear found on the side photo: the sides keep the generic face's depth (give \"ear\" in \
+                 the points file)"
+            ),
+        }
     }
     Ok(())
 }

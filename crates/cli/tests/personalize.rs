@@ -34,20 +34,25 @@ fn personalised_face_beats_the_generic_face_on_the_scan() {
     let detected = det.landmarks.points;
     let generic = FaceModel::canonical(&data()).unwrap();
     let run = |o: Options, pts: &[[f32; 2]]| eval::run(&scene, &generic, pts, &o).unwrap().1;
-    let base = run(Options { global: false, local: false, ..Default::default() }, &detected);
-    let fit = run(Options::default(), &detected);
-    let oracle = run(Options::default(), &scene.front_truth68);
+    // the photos' camera is known (25° field of view)
+    let known = Options { focal_35mm: scene.camera.focal_35mm(), ..Default::default() };
+    let base = run(Options { global: false, local: false, ..known }, &detected);
+    let fit = run(known, &detected);
+    let oracle = run(known, &scene.front_truth68);
     let (b, f, o) = (base.landmarks, fit.landmarks, oracle.landmarks);
     eprintln!(
         "landmark RMS mm: generic {:.2}, fitted {:.2}, fitted from true 2-D points {:.2}",
         b.rms_mm, f.rms_mm, o.rms_mm
     );
     assert_eq!(f.points, 47);
-    // measured 7.77 / 7.53 / 6.19 mm
+    // measured 7.74 / 6.50 / 4.44 mm
     assert!(f.rms_mm < b.rms_mm && f.rms_mm < 8.2, "{f:?} vs {b:?}");
     assert!(o.rms_mm < 0.85 * b.rms_mm, "{o:?} vs {b:?}");
     assert!(f.max_mm < 0.9 * b.max_mm, "{f:?} vs {b:?}");
-    // photometric error in the unseen 45° views (measured: right 37.8 → 29.1, left 30.3 → 26.7)
+    // the ear found on the profile sets the depth of the face's sides: the inner face (eyes, brows,
+    // nose, mouth) gains most (measured 5.94 mm RMS without it, 4.51 with it)
+    assert!(f.inner_rms_mm < 5.2, "{f:?}");
+    // photometric error in the unseen 45° views (measured: right 39.2 → 29.7, left 31.4 → 25.5)
     for (g, p) in base.views.iter().zip(&fit.views) {
         eprintln!("{}: MAE generic {:.1}, fitted {:.1} (IoU {:.3})", p.view, g.mae, p.mae, p.iou);
         assert!(p.mae < g.mae - 2.0, "{p:?} vs {g:?}");

@@ -44,16 +44,40 @@ pub struct Scene {
     /// The cameras of the two photos.
     pub front_cam: Camera,
     pub side_cam: Camera,
+    pub camera: SceneCamera,
 }
 
 /// Camera at yaw `deg` (0 = frontal, −90 = on the subject's right) around `c` at distance `d`.
 pub fn yaw_camera(c: [f32; 3], d: f32, deg: f32) -> Camera {
+    yaw_camera_fov(c, d, deg, 25.0)
+}
+
+/// [`yaw_camera`] with a vertical field of view.
+pub fn yaw_camera_fov(c: [f32; 3], d: f32, deg: f32, fov_y_deg: f32) -> Camera {
     let a = deg.to_radians();
-    Camera {
-        eye: [c[0] + d * a.sin(), c[1], c[2] + d * a.cos()],
-        target: c,
-        up: [0.0, 1.0, 0.0],
-        fov_y_deg: 25.0,
+    Camera { eye: [c[0] + d * a.sin(), c[1], c[2] + d * a.cos()], target: c, up: [0.0, 1.0, 0.0], fov_y_deg }
+}
+
+/// How the scan's photos are taken (every view by the same kind of camera, square images).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SceneCamera {
+    /// The framing camera of [`crate::render::Camera::frontal`]: 25° field of view (81 mm
+    /// equivalent), ≈ 0.76 m from the scan's centre.
+    Framing,
+    /// A pinhole at `distance_mm` from the scan's centre with a 35 mm-equivalent focal length.
+    Perspective { focal_35mm: f32, distance_mm: f32 },
+    /// Near-orthographic: 40 m away with a field of view that frames the scan as `Framing` does.
+    Orthographic,
+}
+
+impl SceneCamera {
+    /// The focal length the fit should be told (None: orthographic).
+    pub fn focal_35mm(&self) -> Option<f32> {
+        match *self {
+            SceneCamera::Framing => Some(18.0 / (12.5f32).to_radians().tan()),
+            SceneCamera::Perspective { focal_35mm, .. } => Some(focal_35mm),
+            SceneCamera::Orthographic => None,
+        }
     }
 }
 
@@ -61,8 +85,14 @@ fn to_image(f: &Frame) -> RgbImage {
     RgbImage::from_raw(f.width, f.height, f.rgb.clone()).expect("frame buffer matches its size")
 }
 
-/// Render the james scan from the front, its right profile (yaw −90°) and the unseen views (±45°).
+/// Render the james scan from the front, its right profile (yaw −90°) and the unseen views (±45°),
+/// with the framing camera.
 pub fn james_scene(data: &Path, size: u32) -> Result<Scene> {
+    james_scene_with(data, size, SceneCamera::Framing)
+}
+
+/// [`james_scene`] with a chosen camera.
+pub fn james_scene_with(data: &Path, size: u32, camera: SceneCamera) -> Result<Scene> {
     let scan = FaceModel::james(data)?;
     let dir = data.join("models3d/menpo3d-james");
     let raw = read_menpo_ljson68(&dir.join("james.ljson"))?;
@@ -84,22 +114,46 @@ pub fn james_scene(data: &Path, size: u32) -> Result<Scene> {
     let (lo, hi) = crate::mesh::bounds(&scan.mesh.positions[..scan.skin_vertices]);
     let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
     let half = (0..3).map(|k| 0.5 * (hi[k] - lo[k])).fold(0.0f32, f32::max);
-    let front_cam = Camera::frontal(c.map(|x| x - half), c.map(|x| x + half), 1.0);
-    let d = crate::mesh::norm(sub(front_cam.eye, front_cam.target));
+    let framing = Camera::frontal(c.map(|x| x - half), c.map(|x| x + half), 1.0);
+    let d0 = crate::mesh::norm(sub(framing.eye, framing.target));
+    let (d, fov) = match camera {
+        SceneCamera::Framing => (d0, framing.fov_y_deg),
+        SceneCamera::Perspective { focal_35mm, distance_mm } => {
+            (distance_mm, 2.0 * (18.0 / focal_35mm).atan().to_degrees())
+        }
+        SceneCamera::Orthographic => {
+            let far = 40_000.0;
+            let half_view = d0 * (framing.fov_y_deg.to_radians() / 2.0).tan();
+            (far, 2.0 * (half_view / far).atan().to_degrees())
+        }
+    };
+    let front_cam = yaw_camera_fov(c, d, 0.0, fov);
     let mut r = Renderer::new(options);
     let pos = &scan.mesh.positions;
     let front = to_image(&r.render(&scan.mesh, pos, &front_cam));
-    let side_cam = yaw_camera(c, d, -90.0);
+    let side_cam = yaw_camera_fov(c, d, -90.0, fov);
     let side = to_image(&r.render(&scan.mesh, pos, &side_cam));
     let views = [("right45", -45.0), ("left45", 45.0)]
         .iter()
         .map(|(n, a)| {
-            let cam = yaw_camera(c, d, *a);
+            let cam = yaw_camera_fov(c, d, *a, fov);
             (n.to_string(), cam, r.render(&scan.mesh, pos, &cam))
         })
         .collect();
     let front_truth68 = lm.iter().map(|p| project(&front_cam, options, *p)).collect();
-    Ok(Scene { scan, front, side, truth, views, options, front_truth68, truth68: lm, front_cam, side_cam })
+    Ok(Scene {
+        scan,
+        front,
+        side,
+        truth,
+        views,
+        options,
+        front_truth68,
+        truth68: lm,
+        front_cam,
+        side_cam,
+        camera,
+    })
 }
 
 /// Pixel of a world point in a camera (same model as the renderer).

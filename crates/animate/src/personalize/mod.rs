@@ -151,6 +151,40 @@ pub struct Options {
     pub segment_threshold: f32,
     /// Set the depth of the face's sides from the ear on the profile (when one is found or given).
     pub ear: bool,
+    /// Focal length of both photos' cameras in 35 mm-equivalent millimetres (the image's longer
+    /// side taken as the 36 mm of the frame); None = orthographic (a distant camera).
+    pub focal_35mm: Option<f32>,
+}
+
+/// A typical phone or portrait camera: 50 mm equivalent (about 40° across the longer side).
+pub const DEFAULT_FOCAL_35MM: f32 = 50.0;
+
+/// Focal length in pixels of a 35 mm-equivalent focal length on an image.
+pub fn focal_pixels(focal_35mm: f32, img: &RgbImage) -> f32 {
+    focal_35mm / 36.0 * img.width().max(img.height()) as f32
+}
+
+/// A pinhole photo camera about an orthographic map: a point at depth `d` nearer the camera than
+/// the reference plane appears `distance / (distance − d)` times further from the principal point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Perspective {
+    /// Camera distance from the reference plane, model units.
+    pub distance: f32,
+    /// Principal point (the image centre), pixels.
+    pub principal: [f32; 2],
+}
+
+impl Perspective {
+    /// Photo pixel of the orthographic pixel `q` of a point `d` nearer than the reference plane.
+    pub fn apply(&self, q: [f32; 2], d: f32) -> [f32; 2] {
+        let k = self.distance / (self.distance - d).max(0.05 * self.distance);
+        [0, 1].map(|i| self.principal[i] + (q[i] - self.principal[i]) * k)
+    }
+    /// The orthographic pixel of photo pixel `p` of a point `d` nearer than the reference plane.
+    pub fn remove(&self, p: [f32; 2], d: f32) -> [f32; 2] {
+        let k = (self.distance - d).max(0.05 * self.distance) / self.distance;
+        [0, 1].map(|i| self.principal[i] + (p[i] - self.principal[i]) * k)
+    }
 }
 
 impl Default for Options {
@@ -162,6 +196,7 @@ impl Default for Options {
             atlas_size: 1024,
             segment_threshold: 40.0,
             ear: true,
+            focal_35mm: Some(DEFAULT_FOCAL_35MM),
         }
     }
 }
@@ -178,10 +213,21 @@ pub struct FrontMap {
     pub sy: f32,
     pub bx: f32,
     pub by: f32,
+    /// The camera's perspective about the plane z = `z0` (None: orthographic).
+    pub perspective: Option<Perspective>,
+    pub z0: f32,
 }
 
 impl FrontMap {
-    /// Photo pixel of a model point (of the personal model).
+    /// Photo pixel of a model point, through the camera.
+    pub fn project3(&self, p: [f32; 3]) -> [f32; 2] {
+        let q = self.project(p[0], p[1]);
+        match &self.perspective {
+            Some(c) => c.apply(q, p[2] - self.z0),
+            None => q,
+        }
+    }
+    /// Orthographic photo pixel of a model point (x, y) in the reference plane.
     pub fn project(&self, x: f32, y: f32) -> [f32; 2] {
         let q = [self.c * x + self.bx, self.c * y + self.by];
         let (s, c) = self.roll.sin_cos();
@@ -207,6 +253,9 @@ pub struct SideMap {
     pub t: f32,
     /// Global z scale of the generic model.
     pub sz: f32,
+    /// The camera's perspective about the midline plane x = `x_mid` (None: orthographic).
+    pub perspective: Option<Perspective>,
+    pub x_mid: f32,
 }
 
 impl SideMap {
@@ -220,7 +269,15 @@ impl SideMap {
             -1.0
         }
     }
-    /// Photo pixel of a model point.
+    /// Photo pixel of a model point, through the camera.
+    pub fn project3(&self, p: [f32; 3]) -> [f32; 2] {
+        let q = self.project(p[1], p[2]);
+        match &self.perspective {
+            Some(c) => c.apply(q, self.visible_sign() * (p[0] - self.x_mid)),
+            None => q,
+        }
+    }
+    /// Orthographic photo pixel of a model point (y, z) in the midline plane.
     pub fn project(&self, y: f32, z: f32) -> [f32; 2] {
         [self.sign() * self.cs() * (z + self.t), self.alpha * y + self.beta]
     }
@@ -294,7 +351,45 @@ pub fn personalize(
             (f, p)
         })
         .collect();
-    let fmap = fit_front(&subj_fdp2, &generic_fdp)?;
+    let mut fmap = fit_front(&subj_fdp2, &generic_fdp)?;
+    // a perspective camera: undo each point's magnification by its depth on the generic face
+    // (relative to the points' mean depth), and refit, until the distance settles
+    let mut subj_fdp2 = subj_fdp2;
+    let mut front_points = front_points.to_vec();
+    if let Some(focal) = opts.focal_35mm {
+        let f_px = focal_pixels(focal, front);
+        let principal = [0.5 * front.width() as f32 - 0.5, 0.5 * front.height() as f32 - 0.5];
+        let raw_fdp = subj_fdp2.clone();
+        let raw68 = front_points.clone();
+        let z0 = raw_fdp.keys().map(|f| generic_fdp[f][2]).sum::<f32>() / raw_fdp.len().max(1) as f32;
+        // each landmark takes the depth of the nearest feature point in the photo
+        let depth68: Vec<f32> = raw68
+            .iter()
+            .map(|q| {
+                raw_fdp
+                    .iter()
+                    .min_by(|a, b| dist2(*a.1, *q).total_cmp(&dist2(*b.1, *q)))
+                    .map_or(0.0, |(f, _)| generic_fdp[f][2] - z0)
+            })
+            .collect();
+        for _ in 0..4 {
+            let cam = Perspective { distance: f_px / fmap.c, principal };
+            subj_fdp2 = raw_fdp.iter().map(|(f, p)| (*f, cam.remove(*p, generic_fdp[f][2] - z0))).collect();
+            front_points = raw68.iter().zip(&depth68).map(|(p, d)| cam.remove(*p, *d)).collect();
+            fmap = fit_front(&subj_fdp2, &generic_fdp)?;
+        }
+        fmap.perspective = Some(Perspective { distance: f_px / fmap.c, principal });
+        fmap.z0 = z0;
+        let (lo, hi) = generic.mesh.bounds();
+        let heights = f_px / fmap.c / (hi[1] - lo[1]).max(1e-6);
+        if heights < 2.0 {
+            report.warnings.push(format!(
+                "the frontal camera would be only {heights:.1} face heights from the face for a {focal} mm \
+                 focal length: check --focal"
+            ));
+        }
+    }
+    let front_points = &front_points[..];
     let subj_xy: BTreeMap<FeaturePoint, [f32; 2]> =
         subj_fdp2.iter().map(|(f, p)| (*f, fmap.unproject(*p))).collect();
 
@@ -381,7 +476,12 @@ pub fn personalize(
         report.warnings.push(format!("unusual face depth: {sz:.2} × the generic face's"));
     }
     report.profile_depth_rms_global = zrms;
-    let smap = SideMap { facing: prof.facing, alpha, beta, t, sz };
+    let side_perspective = opts.focal_35mm.map(|focal| Perspective {
+        distance: focal_pixels(focal, side) / cs,
+        principal: [0.5 * side.width() as f32 - 0.5, 0.5 * side.height() as f32 - 0.5],
+    });
+    let mut smap =
+        SideMap { facing: prof.facing, alpha, beta, t, sz, perspective: side_perspective, x_mid: 0.0 };
     let subj_yz: BTreeMap<ProfileFeature, [f32; 2]> =
         subj_profile.iter().map(|(f, p)| (*f, [p[0], p[1] - t])).collect();
     report.scale = [fmap.sx, fmap.sy, sz];
@@ -469,6 +569,14 @@ pub fn personalize(
         fdp_now.get(&fp(10, 10)),
     ) {
         let (xm, xe) = (0.5 * (l[0] + r[0]), 0.5 * (l[0] - r[0]).abs());
+        // the ear is nearer the side camera than the midline by about the half-width
+        let e = match (&smap.perspective, prof.points.get(&ProfileFeature::Ear)) {
+            (Some(c), Some(px)) => {
+                let q = smap.unproject(c.remove(*px, xe));
+                [q[0], q[1]]
+            }
+            _ => *e,
+        };
         // where an average face of this width has its ear: the generic mesh ends in front of it
         let sn = fdp_now.get(&fp(9, 15)).map_or(m[2] + EAR_DEPTH_BEHIND_SUBNASALE * 2.0 * xe, |p| p[2]);
         let expected = sn - EAR_DEPTH_BEHIND_SUBNASALE * 2.0 * xe;
@@ -495,6 +603,14 @@ pub fn personalize(
     }
 
     // --- 4. texture
+    let fdp_now = binding.positions(&mesh);
+    let mids: Vec<f32> = [fp(9, 3), fp(9, 15), fp(8, 1), fp(8, 2), fp(2, 1)]
+        .iter()
+        .filter_map(|f| fdp_now.get(f).map(|p| p[0]))
+        .collect();
+    if !mids.is_empty() {
+        smap.x_mid = mids.iter().sum::<f32>() / mids.len() as f32;
+    }
     if opts.texture {
         if mesh.uv_triangles.is_none() {
             texture::cylindrical_uvs(&mut mesh);
@@ -667,7 +783,7 @@ fn fit_front(
             ),
         ));
     }
-    Ok(FrontMap { roll: roll as f32, c: cc, sx, sy, bx, by })
+    Ok(FrontMap { roll: roll as f32, c: cc, sx, sy, bx, by, perspective: None, z0: 0.0 })
 }
 
 /// Least-squares line y = a x + b through (x, y) pairs, with the RMS residual (in y).
@@ -687,6 +803,10 @@ fn fit_line(pairs: &[(f32, f32)]) -> (f32, f32, f32) {
     let b = my - a * mx;
     let r = (pairs.iter().map(|p| (p.1 as f64 - a * p.0 as f64 - b).powi(2)).sum::<f64>() / n).sqrt();
     (a as f32, b as f32, r as f32)
+}
+
+fn dist2(a: [f32; 2], b: [f32; 2]) -> f32 {
+    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
 }
 
 fn rms(v: impl Iterator<Item = f32>) -> f32 {

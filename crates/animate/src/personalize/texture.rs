@@ -153,7 +153,7 @@ pub fn build_atlas(
     let fproj: Vec<[f32; 3]> = pos
         .iter()
         .map(|p| {
-            let q = fmap.project(p[0], p[1]);
+            let q = fmap.project3(*p);
             [q[0], q[1], p[2]]
         })
         .collect();
@@ -162,7 +162,7 @@ pub fn build_atlas(
     let sproj: Vec<[f32; 3]> = pos
         .iter()
         .map(|p| {
-            let q = smap.project(p[1], p[2]);
+            let q = smap.project3(*p);
             [q[0], q[1], sigma * p[0]]
         })
         .collect();
@@ -187,10 +187,10 @@ pub fn build_atlas(
             );
             let theta = n[2].clamp(-1.0, 1.0).acos().to_degrees();
             let wf = front_weight(theta);
-            let fq = fmap.project(p[0], p[1]);
+            let fq = fmap.project3(p);
             let fcol = (p[2] >= fbuf.at(fq[0], fq[1]) - eps).then(|| sample(front, fq[0], fq[1])).flatten();
             let q = if sigma * (p[0] - x_mid) >= 0.0 { p } else { [2.0 * x_mid - p[0], p[1], p[2]] };
-            let sq = smap.project(q[1], q[2]);
+            let sq = smap.project3(q);
             let scol =
                 (sigma * q[0] >= sbuf.at(sq[0], sq[1]) - eps).then(|| sample(side, sq[0], sq[1])).flatten();
             let col = match (fcol, scol) {
