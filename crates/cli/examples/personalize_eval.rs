@@ -65,7 +65,7 @@ fn scene_rows(
             scene.truth68.iter().map(|p| eval::project(&scene.side_cam, scene.options, *p)).collect();
         animate::compose::draw_points(&mut f, &side68, 2.0, [0, 255, 0]);
         f.save_png(&dir.join("side-landmarks.png"))?;
-        for (name, _, f) in &scene.views {
+        for (name, _, f) in scene.views.iter().chain(&scene.profile_views) {
             f.save_png(&dir.join(format!("scan-{name}.png")))?;
         }
     }
@@ -87,7 +87,7 @@ fn scene_rows(
         ));
     }
     println!(
-        "{:<36} {:>7} {:>7} {:>7} {:>8} {:>15} {:>15} | {:>7} {:>5} | {:>7} {:>5}",
+        "{:<36} {:>7} {:>7} {:>7} {:>8} {:>15} {:>15} | {:>7} {:>5} | {:>7} {:>5} | {:>7} {:>7}",
         "model",
         "mean mm",
         "rms mm",
@@ -98,7 +98,9 @@ fn scene_rows(
         "MAE R45",
         "IoU",
         "MAE L45",
-        "IoU"
+        "IoU",
+        "MAE R90",
+        "MAE L90",
     );
     let mut pictures: Vec<(String, Frame)> = vec![];
     for (name, opts, pts) in rows {
@@ -106,7 +108,7 @@ fn scene_rows(
         let (fit, s) = eval::run(&scene, generic, pts, &opts)?;
         let l = s.landmarks;
         println!(
-            "{:<36} {:>7.2} {:>7.2} {:>7.2} {:>8.2} {:>7.2}/{:<7.2} {:>7.2}/{:<7.2} | {:>7.1} {:>5.3} | {:>7.1} {:>5.3}   ({:.1} s; scale {:.3} {:.3} {:.3})",
+            "{:<36} {:>7.2} {:>7.2} {:>7.2} {:>8.2} {:>7.2}/{:<7.2} {:>7.2}/{:<7.2} | {:>7.1} {:>5.3} | {:>7.1} {:>5.3} | {:>7.1} {:>7.1}   ({:.1} s; scale {:.3} {:.3} {:.3})",
             name,
             l.mean_mm,
             l.rms_mm,
@@ -120,6 +122,8 @@ fn scene_rows(
             s.views[0].iou,
             s.views[1].mae,
             s.views[1].iou,
+            s.profile_views[0].mae,
+            s.profile_views[1].mae,
             t0.elapsed().as_secs_f32(),
             fit.report.scale[0],
             fit.report.scale[1],
@@ -141,6 +145,9 @@ fn scene_rows(
             let tag = if name == "generic (no fit)" { "generic" } else { "fitted" };
             for (k, f) in s.renders.iter().enumerate() {
                 pictures.push((format!("{tag}-{}", scene.views[k].0), f.clone()));
+            }
+            for (k, f) in s.profile_renders.iter().enumerate() {
+                pictures.push((format!("{tag}-{}", scene.profile_views[k].0), f.clone()));
             }
             if tag == "fitted" {
                 let mut m = fit.model.mesh.clone();

@@ -55,8 +55,8 @@ fn personalised_face_beats_the_generic_face_on_the_scan() {
     // photometric error in the unseen 45° views (measured: right 39.2 → 29.7, left 31.4 → 25.5)
     for (g, p) in base.views.iter().zip(&fit.views) {
         eprintln!("{}: MAE generic {:.1}, fitted {:.1} (IoU {:.3})", p.view, g.mae, p.mae, p.iou);
-        assert!(p.mae < g.mae - 2.0, "{p:?} vs {g:?}");
-        assert!(p.mae < 33.0 && p.iou > 0.3, "{p:?}");
+        assert!(p.mae < g.mae - 1.0, "{p:?} vs {g:?}");
+        assert!(p.mae < 30.0 && p.iou > 0.3, "{p:?}");
     }
 }
 

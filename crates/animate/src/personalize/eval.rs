@@ -36,6 +36,8 @@ pub struct Scene {
     pub truth: BTreeMap<FeaturePoint, [f32; 3]>,
     /// Unseen views: (name, camera, scan render).
     pub views: Vec<(String, Camera, Frame)>,
+    /// The two profiles (±90°: the photographed one, and the far side textured from its mirror).
+    pub profile_views: Vec<(String, Camera, Frame)>,
     pub options: RenderOptions,
     /// The 68 scan landmarks projected into the frontal image (for an oracle run without detector).
     pub front_truth68: Vec<[f32; 2]>,
@@ -133,13 +135,16 @@ pub fn james_scene_with(data: &Path, size: u32, camera: SceneCamera) -> Result<S
     let front = to_image(&r.render(&scan.mesh, pos, &front_cam));
     let side_cam = yaw_camera_fov(c, d, -90.0, fov);
     let side = to_image(&r.render(&scan.mesh, pos, &side_cam));
-    let views = [("right45", -45.0), ("left45", 45.0)]
-        .iter()
-        .map(|(n, a)| {
-            let cam = yaw_camera_fov(c, d, *a, fov);
-            (n.to_string(), cam, r.render(&scan.mesh, pos, &cam))
-        })
-        .collect();
+    let mut render_views = |v: &[(&str, f32)]| -> Vec<(String, Camera, Frame)> {
+        v.iter()
+            .map(|(n, a)| {
+                let cam = yaw_camera_fov(c, d, *a, fov);
+                (n.to_string(), cam, r.render(&scan.mesh, pos, &cam))
+            })
+            .collect()
+    };
+    let views = render_views(&[("right45", -45.0), ("left45", 45.0)]);
+    let profile_views = render_views(&[("right90", -90.0), ("left90", 90.0)]);
     let front_truth68 = lm.iter().map(|p| project(&front_cam, options, *p)).collect();
     Ok(Scene {
         scan,
@@ -147,6 +152,7 @@ pub fn james_scene_with(data: &Path, size: u32, camera: SceneCamera) -> Result<S
         side,
         truth,
         views,
+        profile_views,
         options,
         front_truth68,
         truth68: lm,
@@ -257,6 +263,9 @@ pub struct Scored {
     pub align: Similarity,
     /// Re-renders in the unseen views.
     pub renders: Vec<Frame>,
+    /// The same in the two profiles.
+    pub profile_views: Vec<ViewError>,
+    pub profile_renders: Vec<Frame>,
 }
 
 /// Score `model` against the scene.
@@ -295,11 +304,23 @@ pub fn score(scene: &Scene, model: &FaceModel) -> Scored {
     let mut mesh = model.mesh.clone();
     mesh.transform(&align);
     let mut r = Renderer::new(scene.options);
-    let mut views = vec![];
+    let (views, renders) = view_errors(&mut r, scene.options.background, &mesh, &scene.views);
+    let (profile_views, profile_renders) =
+        view_errors(&mut r, scene.options.background, &mesh, &scene.profile_views);
+    Scored { landmarks, views, align, renders, profile_views, profile_renders }
+}
+
+/// Render `mesh` in each view and compare with the scan's render there.
+fn view_errors(
+    r: &mut Renderer,
+    bg: [u8; 3],
+    mesh: &crate::mesh::FaceMesh,
+    views: &[(String, Camera, Frame)],
+) -> (Vec<ViewError>, Vec<Frame>) {
+    let mut out = vec![];
     let mut renders = vec![];
-    for (name, cam, truth) in &scene.views {
-        let f = r.render(&mesh, &mesh.positions, cam);
-        let bg = scene.options.background;
+    for (name, cam, truth) in views {
+        let f = r.render(mesh, &mesh.positions, cam);
         let (mut inter, mut uni, mut sum) = (0usize, 0usize, 0f64);
         for (a, b) in f.rgb.chunks_exact(3).zip(truth.rgb.chunks_exact(3)) {
             let (fa, fb) = (a != bg, b != bg);
@@ -311,14 +332,14 @@ pub fn score(scene: &Scene, model: &FaceModel) -> Scored {
                 sum += (0..3).map(|c| (a[c] as f64 - b[c] as f64).abs()).sum::<f64>() / 3.0;
             }
         }
-        views.push(ViewError {
+        out.push(ViewError {
             view: name.clone(),
             mae: (sum / inter.max(1) as f64) as f32,
             iou: inter as f32 / uni.max(1) as f32,
         });
         renders.push(f);
     }
-    Scored { landmarks, views, align, renders }
+    (out, renders)
 }
 
 /// Personalise `generic` from the scene's photos with the given frontal landmarks, and score it.

@@ -6,12 +6,18 @@
 //!    fitted per axis to the generic model's FDPs: `u = a_x·X + b_x` (a camera facing the subject sees
 //!    the subject's left, +x, on the image's right), `−v = a_y·Y + b_y`. The generic
 //!    model keeps its overall size (`c = √(a_x a_y)` pixels per model unit); `s_x = a_x / c` and
-//!    `s_y = a_y / c` are the **global x, y scales**.
+//!    `s_y = a_y / c` are the **global x, y scales**. Photos come from pinhole cameras
+//!    ([`Options::focal_35mm`], 50 mm equivalent by default, or orthographic): with a focal length f
+//!    (pixels) the camera stands `D = f / c` model units from the face, and each point's
+//!    magnification `D / (D − z)` about the image centre, z its depth on the generic face, is undone
+//!    before the fit (four rounds, D settling with c); the texture projects through the same camera.
 //! 2. **Profile mapping** ([`SideMap`]): profile features are found on the side photo's silhouette
 //!    ([`profile`]); their image rows are tied to the model's y through the five points both views see
 //!    (nose bridge, nose tip, subnasale, upper and lower lip ↔ iBUG 27, 30, 33, 51, 57) — the residual
 //!    of that fit is also the check that both photos show one person. Their depths, against the same
-//!    features on the generic model's own silhouette, give the **global z scale** `s_z`.
+//!    features on the generic model's own silhouette, give the **global z scale** `s_z`. The
+//!    profile's features lie in the midline plane, which the side camera's map is fitted in, so only
+//!    the ear (nearer that camera by the face's half-width) needs its perspective undone.
 //! 3. **Local transforms** ([`rbf`]): the residual offset of every frontal feature point (x, y) is
 //!    spread over the mesh by a 3-D biharmonic spline through all organs' points (eyes, brows, nose,
 //!    mouth, chin, face contour); then the residual depth of every profile feature against the warped
@@ -615,7 +621,9 @@ pub fn personalize(
         if mesh.uv_triangles.is_none() {
             texture::cylindrical_uvs(&mut mesh);
         }
-        let atlas = texture::build_atlas(&mesh, front, &fmap, side, &smap, opts.atlas_size);
+        let side_mask = profile::segment_photo(side, opts.segment_threshold).ok();
+        let atlas =
+            texture::build_atlas(&mesh, front, &fmap, side, &smap, side_mask.as_ref(), opts.atlas_size);
         mesh.texture = Some(atlas);
         mesh.colors = None;
     } else {

@@ -436,7 +436,11 @@ pub fn find_ear(img: &RgbImage, mask: &Mask, p: &Profile) -> Option<[f32; 2]> {
     let (bridge, tip, sub) =
         (p.points.get(&F::NoseBridge)?, p.points.get(&F::NoseTip)?, p.points.get(&F::Subnasale)?);
     let span = sub[1] - bridge[1];
-    if span.is_nan() || span <= 8.0 || mask.width != img.width() as usize || mask.height != img.height() as usize {
+    if span.is_nan()
+        || span <= 8.0
+        || mask.width != img.width() as usize
+        || mask.height != img.height() as usize
+    {
         return None;
     }
     // backwards = away from where the face points

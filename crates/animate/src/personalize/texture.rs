@@ -4,20 +4,36 @@
 //! The atlas uses the model's own UV layout (MediaPipe's canonical face has one; meshes without UVs
 //! get a cylindrical unwrap). Every atlas texel inside a triangle gets its surface point p and
 //! interpolated normal n. The paper's rule — frontal photo where the angle between n and the frontal
-//! view direction is under 30°, else the profile — becomes a weight that cross-fades linearly from 1
-//! at 20° to 0 at 40°, so the patches chosen by the 30° rule meet without a visible edge. Points on the
-//! side the profile photo does not see are mirrored across the midline (faces are nearly symmetric)
-//! before projecting into it. Each photo's orthographic depth buffer of the personal mesh tells whether
-//! p is visible there; an occluded texel takes the other photo. Unfilled texels next to filled ones
-//! are dilated so bilinear filtering across UV seams shows no dark lines.
+//! view direction is under 30°, else the profile — becomes a normal-weighted blend ([`front_weight`]:
+//! each photo weighted by the cosine between n and its view direction, equal at 30°), so there is
+//! no seam to show, and each photo's baked-in shading is mixed as a view between them would see it.
+//! (Measured on the scan, unseen ±45° views, mean |ΔRGB|: a linear cross-fade from 20° to 40° gave
+//! 30.8 / 26.0, the cosine blend 27.2 / 25.4.) Points on the side the profile photo does not see are
+//! mirrored across the midline (faces are nearly symmetric) before projecting into it. Each photo's
+//! depth buffer of the personal mesh (through its camera, [`super::FrontMap::project3`]) tells
+//! whether p is visible there; an occluded texel takes the other photo. A profile sample must lie
+//! inside the side photo's silhouette (one pixel in), so where the mesh overhangs the profile the
+//! backdrop does not bleed in. Unfilled texels next to filled ones are dilated so bilinear filtering
+//! across UV seams shows no dark lines.
 
+use super::profile::Mask;
 use super::{FrontMap, SideMap};
 use crate::mesh::{normalize, FaceMesh, Texture};
 use image::RgbImage;
 
-/// Frontal weight for an angle θ (degrees) between the normal and the frontal view direction.
-pub fn front_weight(theta_deg: f32) -> f32 {
-    ((40.0 - theta_deg) / 20.0).clamp(0.0, 1.0)
+/// The paper's 30° rule as a blend: the frontal photo's weight for a surface whose normal has
+/// cosine `cos_front` with the frontal view direction and `cos_side` with the profile's. Each photo
+/// weighs as much as its pixels cover the surface (the cosine: a surface seen at a slant is
+/// stretched over fewer pixels), the profile's scaled by cos 30° / cos 60° so the two weigh the same
+/// where the normal is 30° from the frontal view.
+pub fn front_weight(cos_front: f32, cos_side: f32) -> f32 {
+    let bias = 30f32.to_radians().cos() / 60f32.to_radians().cos();
+    let (f, s) = (cos_front.max(0.0), bias * cos_side.max(0.0));
+    if f + s > 0.0 {
+        f / (f + s)
+    } else {
+        0.5
+    }
 }
 
 struct DepthBuffer {
@@ -51,20 +67,26 @@ impl DepthBuffer {
             });
         }
     }
-    fn at(&self, u: f32, v: f32) -> f32 {
+    /// Whether a point of depth `z` at photo pixel (u, v) is seen: not behind the farthest surface
+    /// drawn in the 3×3 neighbourhood by more than `eps`. The farthest, not the nearest: on a steep
+    /// slope (the sides of the nose) neighbouring pixels are much nearer than the point itself, and
+    /// testing against them marks every other texel occluded (a stipple of the other photo).
+    fn sees(&self, u: f32, v: f32, z: f32, eps: f32) -> bool {
         let (x, y) = ((u / self.k).round(), (v / self.k).round());
         if x < 0.0 || y < 0.0 || x as usize >= self.w || y as usize >= self.h {
-            return f32::NEG_INFINITY;
+            return false;
         }
-        // the nearest of a 3×3 neighbourhood: tolerant to the raster's half-pixel edges
         let (x, y) = (x as usize, y as usize);
-        let mut best = f32::NEG_INFINITY;
+        let mut far = f32::INFINITY;
         for yy in y.saturating_sub(1)..=(y + 1).min(self.h - 1) {
             for xx in x.saturating_sub(1)..=(x + 1).min(self.w - 1) {
-                best = best.max(self.depth[yy * self.w + xx]);
+                let d = self.depth[yy * self.w + xx];
+                if d.is_finite() {
+                    far = far.min(d);
+                }
             }
         }
-        best
+        !far.is_finite() || z >= far - eps
     }
 }
 
@@ -140,8 +162,24 @@ pub fn build_atlas(
     fmap: &FrontMap,
     side: &RgbImage,
     smap: &SideMap,
+    side_mask: Option<&Mask>,
     size: u32,
 ) -> Texture {
+    // the side photo's background must not bleed in where the mesh's profile overhangs the photo's
+    let on_side_face = |u: f32, v: f32| match side_mask {
+        None => true,
+        Some(m) => {
+            let (x, y) = (u.round() as i64, v.round() as i64);
+            [(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)].iter().all(|(dx, dy)| {
+                let (xx, yy) = (x + dx, y + dy);
+                xx >= 0
+                    && yy >= 0
+                    && (xx as usize) < m.width
+                    && (yy as usize) < m.height
+                    && m.get(xx as usize, yy as usize)
+            })
+        }
+    };
     let size = size.clamp(16, 8192) as usize;
     let pos = &mesh.positions;
     let normals = mesh.vertex_normals(pos);
@@ -185,14 +223,16 @@ pub fn build_atlas(
             let n = normalize(
                 [0, 1, 2].map(|k| l[0] * normals[i0][k] + l[1] * normals[i1][k] + l[2] * normals[i2][k]),
             );
-            let theta = n[2].clamp(-1.0, 1.0).acos().to_degrees();
-            let wf = front_weight(theta);
+            // the normal against the side camera's direction, on the side the profile photo shows
+            let ns = if sigma * (p[0] - x_mid) >= 0.0 { sigma * n[0] } else { -sigma * n[0] };
+            let wf = front_weight(n[2], ns);
             let fq = fmap.project3(p);
-            let fcol = (p[2] >= fbuf.at(fq[0], fq[1]) - eps).then(|| sample(front, fq[0], fq[1])).flatten();
+            let fcol = fbuf.sees(fq[0], fq[1], p[2], eps).then(|| sample(front, fq[0], fq[1])).flatten();
             let q = if sigma * (p[0] - x_mid) >= 0.0 { p } else { [2.0 * x_mid - p[0], p[1], p[2]] };
             let sq = smap.project3(q);
-            let scol =
-                (sigma * q[0] >= sbuf.at(sq[0], sq[1]) - eps).then(|| sample(side, sq[0], sq[1])).flatten();
+            let scol = (sbuf.sees(sq[0], sq[1], sigma * q[0], eps) && on_side_face(sq[0], sq[1]))
+                .then(|| sample(side, sq[0], sq[1]))
+                .flatten();
             let col = match (fcol, scol) {
                 (Some(f), Some(s)) => [0, 1, 2].map(|c| wf * f[c] + (1.0 - wf) * s[c]),
                 (Some(f), None) => f,
@@ -258,11 +298,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_thirty_degree_rule_is_the_midpoint_of_the_cross_fade() {
-        assert_eq!(front_weight(0.0), 1.0);
-        assert_eq!(front_weight(20.0), 1.0);
-        assert!((front_weight(30.0) - 0.5).abs() < 1e-6);
-        assert_eq!(front_weight(40.0), 0.0);
-        assert_eq!(front_weight(90.0), 0.0);
+    fn the_thirty_degree_rule_is_the_midpoint_of_the_blend() {
+        let w = |deg: f32| {
+            let a = deg.to_radians();
+            front_weight(a.cos(), a.sin())
+        };
+        assert_eq!(w(0.0), 1.0);
+        assert!((w(30.0) - 0.5).abs() < 1e-5, "{}", w(30.0));
+        assert!(w(15.0) > 0.6 && w(45.0) < 0.4);
+        assert!(w(90.0) < 1e-6);
+        // a normal facing away from the profile's camera leaves the frontal photo alone
+        assert_eq!(front_weight(0.3, -0.5), 1.0);
     }
 }
