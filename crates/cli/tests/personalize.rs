@@ -142,6 +142,22 @@ fn personalize_then_animate_and_bad_input() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(std::fs::read_dir(&stills).unwrap().count() > 1);
 
+    // a focal length that no camera has
+    let o = mpeg4face(&[
+        "personalize",
+        "--front",
+        &d("front.png"),
+        "--side",
+        &d("side.png"),
+        "-o",
+        &d("bad.glb"),
+        "--focal",
+        "0.5",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--focal 0.5"));
+    assert!(!dir.path().join("bad.glb").exists());
+
     // bad input: no face, profile given as frontal, frontal given as profile
     let blank = image::RgbImage::from_pixel(320, 320, image::Rgb([120, 170, 220]));
     save(&blank, Path::new(&d("blank.png")));
