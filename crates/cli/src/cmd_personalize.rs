@@ -71,6 +71,12 @@ pub fn run(args: &PersonalizeArgs) -> anyhow::Result<()> {
     if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb")) {
         return Err(user(format!("-o {}: the output must be a .glb file", args.output.display())));
     }
+    if !(args.focal.is_finite() && (5.0..=2000.0).contains(&args.focal)) {
+        return Err(user(format!(
+            "--focal {}: expected a 35 mm-equivalent focal length in 5..2000 mm",
+            args.focal
+        )));
+    }
     let front = load_photo(&args.front, "frontal photo")?;
     let side = load_photo(&args.side, "side photo")?;
     let overrides = match &args.points {
@@ -122,12 +128,6 @@ pub fn run(args: &PersonalizeArgs) -> anyhow::Result<()> {
         }
     };
     let side_over: Option<&SidePoints> = overrides.side.as_ref();
-    if !(args.focal.is_finite() && (5.0..=2000.0).contains(&args.focal)) {
-        return Err(user(format!(
-            "--focal {}: expected a 35 mm-equivalent focal length in 5..2000 mm",
-            args.focal
-        )));
-    }
     let focal_35mm = (!args.orthographic).then_some(args.focal);
     let opts = Options { atlas_size: args.atlas_size, focal_35mm, ..Default::default() };
     let fit = match personalize::personalize(&generic, &front, &front68, &side, side_over, &opts) {
