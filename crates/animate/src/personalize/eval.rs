@@ -36,19 +36,50 @@ pub struct Scene {
     pub truth: BTreeMap<FeaturePoint, [f32; 3]>,
     /// Unseen views: (name, camera, scan render).
     pub views: Vec<(String, Camera, Frame)>,
+    /// The two profiles (±90°: the photographed one, and the far side textured from its mirror).
+    pub profile_views: Vec<(String, Camera, Frame)>,
     pub options: RenderOptions,
     /// The 68 scan landmarks projected into the frontal image (for an oracle run without detector).
     pub front_truth68: Vec<[f32; 2]>,
+    /// The 68 scan landmarks (scan frame, mm).
+    pub truth68: Vec<[f32; 3]>,
+    /// The cameras of the two photos.
+    pub front_cam: Camera,
+    pub side_cam: Camera,
+    pub camera: SceneCamera,
 }
 
 /// Camera at yaw `deg` (0 = frontal, −90 = on the subject's right) around `c` at distance `d`.
 pub fn yaw_camera(c: [f32; 3], d: f32, deg: f32) -> Camera {
+    yaw_camera_fov(c, d, deg, 25.0)
+}
+
+/// [`yaw_camera`] with a vertical field of view.
+pub fn yaw_camera_fov(c: [f32; 3], d: f32, deg: f32, fov_y_deg: f32) -> Camera {
     let a = deg.to_radians();
-    Camera {
-        eye: [c[0] + d * a.sin(), c[1], c[2] + d * a.cos()],
-        target: c,
-        up: [0.0, 1.0, 0.0],
-        fov_y_deg: 25.0,
+    Camera { eye: [c[0] + d * a.sin(), c[1], c[2] + d * a.cos()], target: c, up: [0.0, 1.0, 0.0], fov_y_deg }
+}
+
+/// How the scan's photos are taken (every view by the same kind of camera, square images).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SceneCamera {
+    /// The framing camera of [`crate::render::Camera::frontal`]: 25° field of view (81 mm
+    /// equivalent), ≈ 0.76 m from the scan's centre.
+    Framing,
+    /// A pinhole at `distance_mm` from the scan's centre with a 35 mm-equivalent focal length.
+    Perspective { focal_35mm: f32, distance_mm: f32 },
+    /// Near-orthographic: 40 m away with a field of view that frames the scan as `Framing` does.
+    Orthographic,
+}
+
+impl SceneCamera {
+    /// The focal length the fit should be told (None: orthographic).
+    pub fn focal_35mm(&self) -> Option<f32> {
+        match *self {
+            SceneCamera::Framing => Some(18.0 / (12.5f32).to_radians().tan()),
+            SceneCamera::Perspective { focal_35mm, .. } => Some(focal_35mm),
+            SceneCamera::Orthographic => None,
+        }
     }
 }
 
@@ -56,8 +87,14 @@ fn to_image(f: &Frame) -> RgbImage {
     RgbImage::from_raw(f.width, f.height, f.rgb.clone()).expect("frame buffer matches its size")
 }
 
-/// Render the james scan from the front, its right profile (yaw −90°) and the unseen views (±45°).
+/// Render the james scan from the front, its right profile (yaw −90°) and the unseen views (±45°),
+/// with the framing camera.
 pub fn james_scene(data: &Path, size: u32) -> Result<Scene> {
+    james_scene_with(data, size, SceneCamera::Framing)
+}
+
+/// [`james_scene`] with a chosen camera.
+pub fn james_scene_with(data: &Path, size: u32, camera: SceneCamera) -> Result<Scene> {
     let scan = FaceModel::james(data)?;
     let dir = data.join("models3d/menpo3d-james");
     let raw = read_menpo_ljson68(&dir.join("james.ljson"))?;
@@ -79,21 +116,50 @@ pub fn james_scene(data: &Path, size: u32) -> Result<Scene> {
     let (lo, hi) = crate::mesh::bounds(&scan.mesh.positions[..scan.skin_vertices]);
     let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
     let half = (0..3).map(|k| 0.5 * (hi[k] - lo[k])).fold(0.0f32, f32::max);
-    let front_cam = Camera::frontal(c.map(|x| x - half), c.map(|x| x + half), 1.0);
-    let d = crate::mesh::norm(sub(front_cam.eye, front_cam.target));
+    let framing = Camera::frontal(c.map(|x| x - half), c.map(|x| x + half), 1.0);
+    let d0 = crate::mesh::norm(sub(framing.eye, framing.target));
+    let (d, fov) = match camera {
+        SceneCamera::Framing => (d0, framing.fov_y_deg),
+        SceneCamera::Perspective { focal_35mm, distance_mm } => {
+            (distance_mm, 2.0 * (18.0 / focal_35mm).atan().to_degrees())
+        }
+        SceneCamera::Orthographic => {
+            let far = 40_000.0;
+            let half_view = d0 * (framing.fov_y_deg.to_radians() / 2.0).tan();
+            (far, 2.0 * (half_view / far).atan().to_degrees())
+        }
+    };
+    let front_cam = yaw_camera_fov(c, d, 0.0, fov);
     let mut r = Renderer::new(options);
     let pos = &scan.mesh.positions;
     let front = to_image(&r.render(&scan.mesh, pos, &front_cam));
-    let side = to_image(&r.render(&scan.mesh, pos, &yaw_camera(c, d, -90.0)));
-    let views = [("right45", -45.0), ("left45", 45.0)]
-        .iter()
-        .map(|(n, a)| {
-            let cam = yaw_camera(c, d, *a);
-            (n.to_string(), cam, r.render(&scan.mesh, pos, &cam))
-        })
-        .collect();
+    let side_cam = yaw_camera_fov(c, d, -90.0, fov);
+    let side = to_image(&r.render(&scan.mesh, pos, &side_cam));
+    let mut render_views = |v: &[(&str, f32)]| -> Vec<(String, Camera, Frame)> {
+        v.iter()
+            .map(|(n, a)| {
+                let cam = yaw_camera_fov(c, d, *a, fov);
+                (n.to_string(), cam, r.render(&scan.mesh, pos, &cam))
+            })
+            .collect()
+    };
+    let views = render_views(&[("right45", -45.0), ("left45", 45.0)]);
+    let profile_views = render_views(&[("right90", -90.0), ("left90", 90.0)]);
     let front_truth68 = lm.iter().map(|p| project(&front_cam, options, *p)).collect();
-    Ok(Scene { scan, front, side, truth, views, options, front_truth68 })
+    Ok(Scene {
+        scan,
+        front,
+        side,
+        truth,
+        views,
+        profile_views,
+        options,
+        front_truth68,
+        truth68: lm,
+        front_cam,
+        side_cam,
+        camera,
+    })
 }
 
 /// Pixel of a world point in a camera (same model as the renderer).
@@ -166,6 +232,17 @@ pub struct LandmarkError {
     pub max_mm: f32,
     /// RMS of the depth (z) component alone, after alignment.
     pub rms_depth_mm: f32,
+    /// RMS and max over the face contour (FDPs 2.1, 2.10–2.14: chin and jaw line, iBUG 4–12).
+    pub contour_rms_mm: f32,
+    pub contour_max_mm: f32,
+    /// RMS and max over the inner face (eyes, brows, nose, mouth).
+    pub inner_rms_mm: f32,
+    pub inner_max_mm: f32,
+}
+
+/// Whether an FDP is on the face contour (chin and jaw line) rather than the inner face.
+pub fn is_contour(f: &FeaturePoint) -> bool {
+    f.group == 2 && (f.index == 1 || f.index >= 10)
 }
 
 /// Photometric error of one unseen view.
@@ -186,6 +263,9 @@ pub struct Scored {
     pub align: Similarity,
     /// Re-renders in the unseen views.
     pub renders: Vec<Frame>,
+    /// The same in the two profiles.
+    pub profile_views: Vec<ViewError>,
+    pub profile_renders: Vec<Frame>,
 }
 
 /// Score `model` against the scene.
@@ -204,21 +284,43 @@ pub fn score(scene: &Scene, model: &FaceModel) -> Scored {
         v.sort_by(|a, b| b.0.total_cmp(&a.0));
         eprintln!("worst: {:?}", &v[..6.min(v.len())]);
     }
+    let region = |contour: bool| {
+        let v: Vec<f32> =
+            keys.iter().zip(&d).filter(|(f, _)| is_contour(f) == contour).map(|x| *x.1).collect();
+        let rms = (v.iter().map(|x| x * x).sum::<f32>() / v.len().max(1) as f32).sqrt();
+        (rms, v.iter().copied().fold(0.0, f32::max))
+    };
     let landmarks = LandmarkError {
         points: d.len(),
         mean_mm: d.iter().sum::<f32>() / n,
         rms_mm: (d.iter().map(|x| x * x).sum::<f32>() / n).sqrt(),
         max_mm: d.iter().copied().fold(0.0, f32::max),
         rms_depth_mm: (errs.iter().map(|e| e[2] * e[2]).sum::<f32>() / n).sqrt(),
+        contour_rms_mm: region(true).0,
+        contour_max_mm: region(true).1,
+        inner_rms_mm: region(false).0,
+        inner_max_mm: region(false).1,
     };
     let mut mesh = model.mesh.clone();
     mesh.transform(&align);
     let mut r = Renderer::new(scene.options);
-    let mut views = vec![];
+    let (views, renders) = view_errors(&mut r, scene.options.background, &mesh, &scene.views);
+    let (profile_views, profile_renders) =
+        view_errors(&mut r, scene.options.background, &mesh, &scene.profile_views);
+    Scored { landmarks, views, align, renders, profile_views, profile_renders }
+}
+
+/// Render `mesh` in each view and compare with the scan's render there.
+fn view_errors(
+    r: &mut Renderer,
+    bg: [u8; 3],
+    mesh: &crate::mesh::FaceMesh,
+    views: &[(String, Camera, Frame)],
+) -> (Vec<ViewError>, Vec<Frame>) {
+    let mut out = vec![];
     let mut renders = vec![];
-    for (name, cam, truth) in &scene.views {
-        let f = r.render(&mesh, &mesh.positions, cam);
-        let bg = scene.options.background;
+    for (name, cam, truth) in views {
+        let f = r.render(mesh, &mesh.positions, cam);
         let (mut inter, mut uni, mut sum) = (0usize, 0usize, 0f64);
         for (a, b) in f.rgb.chunks_exact(3).zip(truth.rgb.chunks_exact(3)) {
             let (fa, fb) = (a != bg, b != bg);
@@ -230,14 +332,14 @@ pub fn score(scene: &Scene, model: &FaceModel) -> Scored {
                 sum += (0..3).map(|c| (a[c] as f64 - b[c] as f64).abs()).sum::<f64>() / 3.0;
             }
         }
-        views.push(ViewError {
+        out.push(ViewError {
             view: name.clone(),
             mae: (sum / inter.max(1) as f64) as f32,
             iou: inter as f32 / uni.max(1) as f32,
         });
         renders.push(f);
     }
-    Scored { landmarks, views, align, renders }
+    (out, renders)
 }
 
 /// Personalise `generic` from the scene's photos with the given frontal landmarks, and score it.
