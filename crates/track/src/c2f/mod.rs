@@ -284,7 +284,7 @@ fn irises_by_region_growing(grey: &GrayImage, face: &FaceBox, eyes: [Point2; 2])
                 }
             }
         }
-        out[side] = Some(Iris { centre: [best.1 as f32, best.2 as f32], radius: 0.09 * d });
+        out[side] = Some(Iris { centre: [best.1 as f32, best.2 as f32], radius: 0.09 * d, confidence: 1.0 });
     }
     out
 }

@@ -61,6 +61,9 @@ pub struct Iris {
     pub centre: Point2,
     /// Radius in image pixels.
     pub radius: f32,
+    /// 0–1: how clearly the image shows this iris (see [`locate_iris`]).
+    #[serde(default)]
+    pub confidence: f32,
 }
 
 /// Settings of the iris locator.
@@ -150,28 +153,53 @@ fn inside_polygon(poly: &[[f32; 2]], x: f32, y: f32) -> bool {
     inside
 }
 
-/// A float image with a mask, in patch coordinates.
+/// Distance from `(x, y)` to the polygon's boundary, positive inside, negative outside.
+fn signed_distance(poly: &[[f32; 2]], x: f32, y: f32) -> f32 {
+    let n = poly.len();
+    let mut d2 = f32::INFINITY;
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+        let len2 = ex * ex + ey * ey;
+        let t = if len2 > 0.0 { (((x - a[0]) * ex + (y - a[1]) * ey) / len2).clamp(0.0, 1.0) } else { 0.0 };
+        let (dx, dy) = (x - a[0] - t * ex, y - a[1] - t * ey);
+        d2 = d2.min(dx * dx + dy * dy);
+    }
+    if inside_polygon(poly, x, y) {
+        d2.sqrt()
+    } else {
+        -d2.sqrt()
+    }
+}
+
+/// Half-width of the soft edge of the lid mask, patch pixels: the mask weight ramps from 0 to 1 over
+/// ±this distance from the (dilated) lid polygon, so it moves continuously with the landmarks.
+const MASK_SOFTNESS: f32 = 3.0;
+
+/// A float image with a soft mask (weights 0–1), in patch coordinates.
 struct Patch {
     w: usize,
     h: usize,
     pix: Vec<f32>,
-    mask: Vec<bool>,
+    mask: Vec<f32>,
 }
 
 impl Patch {
-    fn at(&self, u: f32, v: f32) -> Option<(f32, bool)> {
-        if u < 0.0 || v < 0.0 || u > (self.w - 1) as f32 || v > (self.h - 1) as f32 {
-            return None;
+    /// Bilinear grey level and mask weight at `(u, v)`; weight 0 off the patch.
+    fn at(&self, u: f32, v: f32) -> (f32, f32) {
+        if !(u >= 0.0 && v >= 0.0 && u <= (self.w - 1) as f32 && v <= (self.h - 1) as f32) {
+            return (0.0, 0.0);
         }
         let (x0, y0) = (u.floor() as usize, v.floor() as usize);
         let (x1, y1) = ((x0 + 1).min(self.w - 1), (y0 + 1).min(self.h - 1));
         let (fx, fy) = (u - x0 as f32, v - y0 as f32);
-        let g = |x: usize, y: usize| self.pix[y * self.w + x];
-        let top = g(x0, y0) * (1.0 - fx) + g(x1, y0) * fx;
-        let bot = g(x0, y1) * (1.0 - fx) + g(x1, y1) * fx;
-        let m =
-            self.mask[(v.round() as usize).min(self.h - 1) * self.w + (u.round() as usize).min(self.w - 1)];
-        Some((top * (1.0 - fy) + bot * fy, m))
+        let lerp = |img: &[f32]| {
+            let g = |x: usize, y: usize| img[y * self.w + x];
+            let top = g(x0, y0) * (1.0 - fx) + g(x1, y0) * fx;
+            let bot = g(x0, y1) * (1.0 - fx) + g(x1, y1) * fx;
+            top * (1.0 - fy) + bot * fy
+        };
+        (lerp(&self.pix), lerp(&self.mask))
     }
 }
 
@@ -193,34 +221,35 @@ fn box_blur(pix: &[f32], w: usize, h: usize) -> Vec<f32> {
     out
 }
 
-/// Otsu's threshold of `values` (0–255 floats).
-fn otsu(values: &[f32]) -> f32 {
-    let mut hist = [0usize; 256];
-    for &v in values {
-        hist[v.clamp(0.0, 255.0) as usize] += 1;
-    }
-    let total = values.len() as f64;
-    let sum_all: f64 = hist.iter().enumerate().map(|(i, &c)| i as f64 * c as f64).sum();
-    let (mut w0, mut sum0, mut best, mut best_t) = (0.0, 0.0, -1.0, 128usize);
-    for (t, &c) in hist.iter().enumerate() {
-        w0 += c as f64;
-        sum0 += t as f64 * c as f64;
-        let w1 = total - w0;
-        if w0 == 0.0 || w1 == 0.0 {
-            continue;
+/// The `q`-quantile of values weighted by `weights` (linear between neighbouring values, so it moves
+/// continuously with the weights).
+fn weighted_quantile(pairs: &[(f32, f32)], q: f32) -> f32 {
+    let total: f32 = pairs.iter().map(|p| p.1).sum();
+    let target = q * total;
+    let mut acc = 0.0;
+    for (i, &(v, w)) in pairs.iter().enumerate() {
+        if acc + w >= target {
+            let f = if w > 0.0 { (target - acc) / w } else { 0.0 };
+            let prev = if i > 0 { pairs[i - 1].0 } else { v };
+            return prev + (v - prev) * f;
         }
-        let (m0, m1) = (sum0 / w0, (sum_all - sum0) / w1);
-        let between = w0 * w1 * (m0 - m1).powi(2);
-        if between > best {
-            best = between;
-            best_t = t;
-        }
+        acc += w;
     }
-    best_t as f32 + 0.5
+    pairs.last().map_or(0.0, |p| p.0)
+}
+
+/// One circle hypothesis in patch coordinates with its score.
+#[derive(Clone, Copy, Debug)]
+struct Circle {
+    score: f32,
+    u: f32,
+    v: f32,
+    r: f32,
 }
 
 /// One eye's iris from its six landmarks (iBUG order: corner, two upper-lid points, corner, two
-/// lower-lid points); `None` when the eye is closed, too small or shows no iris-like dark disc.
+/// lower-lid points); `None` when the eye is closed, too small or shows no iris-like dark disc, or the
+/// best disc's centre lies outside the lid contour.
 pub fn locate_iris(grey: &GrayImage, eye: &[Point2; 6], params: &IrisParams) -> Option<Iris> {
     if grey.width() < 2 || grey.height() < 2 || eye.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
         return None;
@@ -241,201 +270,138 @@ pub fn locate_iris(grey: &GrayImage, eye: &[Point2; 6], params: &IrisParams) -> 
     let (hu, hv) = (pw as f32 / 2.0, ph as f32 / 2.0);
     let origin = [mid[0] - hu * ex[0] - hv * ey[0], mid[1] - hu * ex[1] - hv * ey[1]];
     let frame = Frame { origin, ex, ey, scale };
-    let poly: Vec<[f32; 2]> = [0usize, 1, 2, 3, 4, 5].iter().map(|&i| frame.to_patch(eye[i])).collect();
+    let poly: Vec<[f32; 2]> = eye.iter().map(|&p| frame.to_patch(p)).collect();
     let cx = poly.iter().map(|p| p[0]).sum::<f32>() / 6.0;
     let cy = poly.iter().map(|p| p[1]).sum::<f32>() / 6.0;
     let k = params.mask_dilation;
     let dilated: Vec<[f32; 2]> = poly.iter().map(|p| [cx + (p[0] - cx) * k, cy + (p[1] - cy) * k]).collect();
 
+    // Each patch pixel averages its footprint in the image (3×3 bilinear samples a patch pixel
+    // apart / 3), so the patch is a continuous function of the landmarks at any eye size.
     let mut pix = vec![0.0f32; pw * ph];
-    let mut mask = vec![false; pw * ph];
+    let mut mask = vec![0.0f32; pw * ph];
+    const SUB: [f32; 3] = [-1.0 / 3.0, 0.0, 1.0 / 3.0];
     for v in 0..ph {
         for u in 0..pw {
-            let p = frame.to_image(u as f32, v as f32);
-            pix[v * pw + u] = bilinear(grey, p[0], p[1]);
-            mask[v * pw + u] = inside_polygon(&dilated, u as f32, v as f32);
+            let mut acc = 0.0;
+            for dv in SUB {
+                for du in SUB {
+                    let p = frame.to_image(u as f32 + du, v as f32 + dv);
+                    acc += bilinear(grey, p[0], p[1]);
+                }
+            }
+            pix[v * pw + u] = acc / 9.0;
+            let d = signed_distance(&dilated, u as f32, v as f32);
+            mask[v * pw + u] = ((d / MASK_SOFTNESS + 1.0) / 2.0).clamp(0.0, 1.0);
         }
     }
-    // Average the source pixels a patch pixel covers when the eye is larger than the patch.
-    let blur_passes = if scale > 1.5 { 2 } else { 1 };
-    for _ in 0..blur_passes {
-        pix = box_blur(&pix, pw, ph);
-    }
-    let masked: Vec<f32> = pix.iter().zip(&mask).filter(|(_, &m)| m).map(|(&p, _)| p).collect();
-    if masked.len() < 30 {
+    let pix = box_blur(&pix, pw, ph);
+    let mut masked: Vec<(f32, f32)> =
+        pix.iter().zip(&mask).filter(|(_, &m)| m > 0.0).map(|(&p, &m)| (p, m)).collect();
+    if mask.iter().sum::<f32>() < 30.0 {
         return None;
     }
+    masked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (q10, q90) = (weighted_quantile(&masked, 0.1), weighted_quantile(&masked, 0.9));
+    let contrast = q90 - q10;
+    if contrast < params.min_contrast {
+        return None;
+    }
+    let thr = 0.5 * (q10 + q90);
     let patch = Patch { w: pw, h: ph, pix, mask };
 
-    // 3. Integral projections of darkness over the mask.
-    let r_exp = 0.21 * PATCH_EYE_WIDTH;
-    let col: Vec<Option<f32>> = (0..pw)
-        .map(|u| {
-            let (s, n) = (0..ph)
-                .filter(|&v| patch.mask[v * pw + u])
-                .fold((0.0, 0), |(s, n), v| (s + 255.0 - patch.pix[v * pw + u], n + 1));
-            (n >= 2).then(|| s / n as f32)
-        })
-        .collect();
-    let win = r_exp.round() as isize;
-    let smooth_peak = |vals: &[Option<f32>]| -> Option<usize> {
-        (0..vals.len())
-            .filter(|&i| vals[i].is_some())
-            .map(|i| {
-                let (s, n) = (-win..=win)
-                    .filter_map(|d| vals.get((i as isize + d).max(0) as usize).copied().flatten())
-                    .fold((0.0, 0), |(s, n), v| (s + v, n + 1));
-                (i, s / n.max(1) as f32)
-            })
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(i, _)| i)
-    };
-    let u0 = smooth_peak(&col)?;
-    let band = (u0 as isize - win).max(0) as usize..(u0 + win as usize + 1).min(pw);
-    let row: Vec<Option<f32>> = (0..ph)
-        .map(|v| {
-            let (s, n) = band
-                .clone()
-                .filter(|&u| patch.mask[v * pw + u])
-                .fold((0.0, 0), |(s, n), u| (s + 255.0 - patch.pix[v * pw + u], n + 1));
-            (n >= 2).then(|| s / n as f32)
-        })
-        .collect();
-    let v0 = smooth_peak(&row)?;
-
-    // 4. Region growing from the darkest masked pixel near the projection peak.
-    let thr = otsu(&masked);
-    let rad = (r_exp * 0.8) as isize;
-    let mut seed = None;
-    for dv in -rad..=rad {
-        for du in -rad..=rad {
-            let (u, v) = (u0 as isize + du, v0 as isize + dv);
-            if u < 0 || v < 0 || u >= pw as isize || v >= ph as isize {
-                continue;
-            }
-            let i = v as usize * pw + u as usize;
-            if patch.mask[i] && seed.is_none_or(|(_, best)| patch.pix[i] < best) {
-                seed = Some((i, patch.pix[i]));
-            }
-        }
-    }
-    let (seed, seed_val) = seed?;
-    let thr = thr.max(seed_val + 1.0);
-    let mut grown = vec![false; pw * ph];
-    let mut stack = vec![seed];
-    grown[seed] = true;
-    let (mut su, mut sv, mut n) = (0.0f32, 0.0f32, 0usize);
-    while let Some(i) = stack.pop() {
-        let (u, v) = (i % pw, i / pw);
-        su += u as f32;
-        sv += v as f32;
-        n += 1;
-        let mut push = |j: usize| {
-            if !grown[j] && patch.mask[j] && patch.pix[j] <= thr {
-                grown[j] = true;
-                stack.push(j);
-            }
-        };
-        if u > 0 {
-            push(i - 1);
-        }
-        if u + 1 < pw {
-            push(i + 1);
-        }
-        if v > 0 {
-            push(i - pw);
-        }
-        if v + 1 < ph {
-            push(i + pw);
-        }
-    }
-    let (gu, gv) = (su / n as f32, sv / n as f32);
-
-    // 5. Circle fit round the blob centroid.
-    let contrast_scale = {
-        let mut m = masked.clone();
-        m.sort_by(f32::total_cmp);
-        m[m.len() * 9 / 10] - m[m.len() / 10]
-    };
-    if contrast_scale < params.min_contrast {
-        return None;
-    }
-    let angles: Vec<(f32, f32)> = (0..24)
+    // The score of a circle: the mean radial step from dark inside to bright outside over the visible
+    // part of the circle (weights: the soft mask; eyelids hide the top and bottom of the iris) plus
+    // the darkness of the disc, both in units of the eye region's contrast.
+    const N_EDGE: usize = 32;
+    let angles: Vec<(f32, f32)> = (0..N_EDGE)
         .map(|i| {
-            let a = i as f32 * std::f32::consts::TAU / 24.0;
+            let a = i as f32 * std::f32::consts::TAU / N_EDGE as f32;
             (a.cos(), a.sin())
         })
         .collect();
-    let score = |cu: f32, cv: f32, r: f32| -> Option<f32> {
-        let (mut step, mut ns) = (0.0, 0);
+    let score = |cu: f32, cv: f32, r: f32| -> f32 {
+        let (mut step, mut ws) = (0.0, 0.0);
         for &(c, s) in &angles {
-            let inner = patch.at(cu + (r - 1.5) * c, cv + (r - 1.5) * s);
-            let outer = patch.at(cu + (r + 1.5) * c, cv + (r + 1.5) * s);
-            if let (Some((a, true)), Some((b, true))) = (inner, outer) {
-                step += (b - a).max(-contrast_scale);
-                ns += 1;
-            }
+            let (a, ma) = patch.at(cu + (r - 1.5) * c, cv + (r - 1.5) * s);
+            let (b, mb) = patch.at(cu + (r + 1.5) * c, cv + (r + 1.5) * s);
+            let w = ma * mb;
+            step += w * (b - a).clamp(-contrast, contrast);
+            ws += w;
         }
-        if ns < 6 {
-            return None;
-        }
-        let (mut dark, mut nd) = (0.0, 0);
+        // A circle must show at least a quarter of its edge to score fully.
+        let step = step / ws.max(N_EDGE as f32 / 4.0);
+        let (pc, mc) = patch.at(cu, cv);
+        let (mut dark, mut wd) = (mc * (thr - pc), mc);
         for &(c, s) in angles.iter().step_by(2) {
             for f in [0.3, 0.65] {
-                if let Some((p, true)) = patch.at(cu + f * r * c, cv + f * r * s) {
-                    dark += p;
-                    nd += 1;
-                }
+                let (p, m) = patch.at(cu + f * r * c, cv + f * r * s);
+                dark += m * (thr - p);
+                wd += m;
             }
         }
-        if nd < 4 {
-            return None;
-        }
-        let dark = dark / nd as f32;
-        Some(step / ns as f32 / contrast_scale + 0.5 * (thr - dark) / contrast_scale)
+        let dark = dark / wd.max(8.0);
+        (step + 0.5 * dark) / contrast
     };
-    // Coarse grid (2 px, every radius), then 1 px and ±1 radius round the best, then half pixels.
-    let search = 0.15 * PATCH_EYE_WIDTH;
+
+    // Exhaustive search: every patch pixel inside the lid polygon (1 px margin), every radius.
     let (r_min, r_max) = (0.14 * PATCH_EYE_WIDTH, 0.30 * PATCH_EYE_WIDTH);
-    let mut best: Option<(f32, f32, f32, f32)> = None;
-    let consider = |cu: f32, cv: f32, r: f32, best: &mut Option<(f32, f32, f32, f32)>| {
-        if r < r_min || r > r_max {
-            return;
-        }
-        if let Some(s) = score(cu, cv, r) {
-            if best.is_none_or(|b| s > b.0) {
-                *best = Some((s, cu, cv, r));
+    let (u_lo, u_hi) = poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
+    let (v_lo, v_hi) = poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
+    let mut candidates: Vec<Circle> = Vec::new();
+    for v in (v_lo.floor().max(0.0) as usize)..=(v_hi.ceil() as usize).min(ph - 1) {
+        for u in (u_lo.floor().max(0.0) as usize)..=(u_hi.ceil() as usize).min(pw - 1) {
+            let (uf, vf) = (u as f32, v as f32);
+            if signed_distance(&poly, uf, vf) < -1.0 {
+                continue;
+            }
+            let mut r = r_min;
+            while r <= r_max + 1e-3 {
+                candidates.push(Circle { score: score(uf, vf, r), u: uf, v: vf, r });
+                r += 1.0;
             }
         }
-    };
-    let mut r = r_min;
-    while r <= r_max {
-        let mut dv = -search;
-        while dv <= search {
-            let mut du = -search;
-            while du <= search {
-                consider(gu + du, gv + dv, r, &mut best);
-                du += 2.0;
-            }
-            dv += 2.0;
-        }
-        r += 1.0;
     }
-    for step in [1.0f32, 0.5] {
-        let (_, bu, bv, br) = best?;
-        for dr in [-step, 0.0, step] {
-            for dv in [-step, 0.0, step] {
-                for du in [-step, 0.0, step] {
-                    consider(bu + du, bv + dv, br + dr, &mut best);
+    let mut best = *candidates.iter().max_by(|a, b| a.score.total_cmp(&b.score))?;
+    // Pattern search to an eighth of a patch pixel round the best grid point: the local maximum of a
+    // continuous score, so the answer moves continuously with the image and the landmarks as long as
+    // the same maximum stays the best.
+    for step in [0.5f32, 0.25, 0.125] {
+        for _ in 0..6 {
+            let mut moved = false;
+            let here = best;
+            for dr in [-step, 0.0, step] {
+                for dv in [-step, 0.0, step] {
+                    for du in [-step, 0.0, step] {
+                        let (u, v, r) = (here.u + du, here.v + dv, (here.r + dr).clamp(r_min, r_max));
+                        let s = score(u, v, r);
+                        if s > best.score {
+                            best = Circle { score: s, u, v, r };
+                            moved = true;
+                        }
+                    }
                 }
             }
+            if !moved {
+                break;
+            }
         }
     }
-    let (s, cu, cv, r) = best?;
-    if s <= 0.0 {
+    // Plausibility: a disc darker than its surround, centred where the lid mask is not zero (inside
+    // the lid contour, dilated as the mask is, up to the mask's soft edge).
+    if best.score <= 0.0 || signed_distance(&dilated, best.u, best.v) <= -MASK_SOFTNESS {
         return None;
     }
-    Some(Iris { centre: frame.to_image(cu, cv), radius: r * scale })
+    // Confidence: the score, and its margin over the best rival disc that does not overlap this one
+    // (two similar dark discs — iris and a shadowed corner — make the choice a coin toss).
+    let rival = candidates
+        .iter()
+        .filter(|c| (c.u - best.u).hypot(c.v - best.v) > best.r + c.r)
+        .map(|c| c.score)
+        .fold(0.0f32, f32::max);
+    let margin = (1.0 - rival / best.score).clamp(0.0, 1.0);
+    let confidence = (best.score / 0.5).min(1.0) * margin;
+    Some(Iris { centre: frame.to_image(best.u, best.v), radius: best.r * scale, confidence })
 }
 
 #[cfg(test)]

@@ -127,3 +127,143 @@ fn closed_small_and_degenerate_eyes_give_none() {
     let open = [[10.0, 25.0], [18.0, 20.0], [26.0, 20.0], [34.0, 25.0], [26.0, 30.0], [18.0, 30.0]];
     assert!(locate_iris(&grey, &open, &IrisParams::default()).is_none());
 }
+
+/// How far the located centre moves when the eye landmarks move by up to ±1 px (uniform, each
+/// coordinate of the 12 eye points independently): per eye the largest move over `draws` perturbed
+/// landmark sets, in pixels, and how often the answer flips between found and not found.
+struct Stability {
+    moves: Vec<f32>,
+    conf: Vec<f32>,
+    flips: usize,
+    eyes: usize,
+}
+
+fn stability_on(grey: &GrayImage, landmarks: &[Point2], draws: usize, rng: &mut synthetic::Rng, s: &mut Stability) {
+    let p = IrisParams::default();
+    let base = locate_irises(grey, landmarks, &p);
+    let mut worst = [0.0f32; 2];
+    let mut worst_at: [Option<Iris>; 2] = [None, None];
+    let mut flipped = [false; 2];
+    for _ in 0..draws {
+        let mut l = landmarks.to_vec();
+        for q in &mut l[36..48] {
+            q[0] += rng.uniform(-1.0, 1.0);
+            q[1] += rng.uniform(-1.0, 1.0);
+        }
+        let got = locate_irises(grey, &l, &p);
+        for k in 0..2 {
+            match (base[k], got[k]) {
+                (Some(a), Some(b)) => {
+                    let d = (a.centre[0] - b.centre[0]).hypot(a.centre[1] - b.centre[1]);
+                    if d > worst[k] {
+                        worst[k] = d;
+                        worst_at[k] = Some(b);
+                    }
+                }
+                (None, None) => {}
+                _ => flipped[k] = true,
+            }
+        }
+    }
+    if let Ok(dir) = std::env::var("DUMP") {
+        for k in 0..2 {
+            if let (Some(a), Some(b)) = (base[k], worst_at[k]) {
+                if worst[k] > 2.0 {
+                    let idx = if k == 0 { LEFT_EYE } else { RIGHT_EYE };
+                    let xs: Vec<f32> = idx.iter().map(|&i| landmarks[i][0]).collect();
+                    let ys: Vec<f32> = idx.iter().map(|&i| landmarks[i][1]).collect();
+                    let (x0, x1) = (xs.iter().cloned().fold(f32::INFINITY, f32::min), xs.iter().cloned().fold(0.0, f32::max));
+                    let (y0, y1) = (ys.iter().cloned().fold(f32::INFINITY, f32::min), ys.iter().cloned().fold(0.0, f32::max));
+                    let pad = 0.3 * (x1 - x0);
+                    let (cx0, cy0) = ((x0 - pad).max(0.0) as u32, (y0 - pad).max(0.0) as u32);
+                    let (cw, ch) = (((x1 - x0 + 2.0 * pad) as u32).min(grey.width() - cx0), ((y1 - y0 + 2.0 * pad) as u32).min(grey.height() - cy0));
+                    let mut img = image::RgbImage::from_fn(cw, ch, |x, y| { let g = grey.get_pixel(cx0 + x, cy0 + y)[0]; image::Rgb([g, g, g]) });
+                    let mut put = |p: Point2, c: [u8; 3]| { let (x, y) = (p[0] - cx0 as f32, p[1] - cy0 as f32); if x >= 0.0 && y >= 0.0 && (x as u32) < cw && (y as u32) < ch { img.put_pixel(x as u32, y as u32, image::Rgb(c)); } };
+                    for (ir, c) in [(a, [255, 0, 0]), (b, [0, 128, 255])] {
+                        for t in 0..64 { let th = t as f32 * 0.098; put([ir.centre[0] + ir.radius * th.cos(), ir.centre[1] + ir.radius * th.sin()], c); }
+                        put(ir.centre, c);
+                    }
+                    for &i in &idx { put(landmarks[i], [0, 255, 0]); }
+                    let n = std::fs::read_dir(&dir).map(|d| d.count()).unwrap_or(0);
+                    let img = image::imageops::resize(&img, cw * 4, ch * 4, image::imageops::FilterType::Nearest);
+                    img.save(format!("{dir}/e{n:03}_{:.0}.png", worst[k])).unwrap();
+                }
+            }
+        }
+    }
+    for k in 0..2 {
+        if base[k].is_some() {
+            s.eyes += 1;
+            s.moves.push(worst[k]);
+            s.conf.push(base[k].map_or(0.0, |b| b.confidence));
+            s.flips += flipped[k] as usize;
+        }
+    }
+}
+
+fn stability_synthetic(scenes: u64, draws: usize) -> Stability {
+    let mut s = Stability { moves: vec![], conf: vec![], flips: 0, eyes: 0 };
+    let mut rng = synthetic::Rng::new(99);
+    for seed in 0..scenes {
+        let sc = render_scene(seed, 0.015);
+        stability_on(&grey_like_dlib(&sc.image), &sc.landmarks, draws, &mut rng, &mut s);
+    }
+    s
+}
+
+const LFPW: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/landmarks/lfpw-train");
+
+/// Real faces: LFPW train images with their annotated landmarks.
+fn stability_lfpw(images: usize, draws: usize) -> Stability {
+    let mut s = Stability { moves: vec![], conf: vec![], flips: 0, eyes: 0 };
+    let mut rng = synthetic::Rng::new(7);
+    let mut names: Vec<_> = std::fs::read_dir(LFPW)
+        .expect("shared/data/landmarks/lfpw-train")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "pts"))
+        .collect();
+    names.sort();
+    for pts in names.iter().take(images) {
+        let lm = crate::io::read_points(pts).unwrap();
+        let img = image::open(pts.with_extension("jpg")).unwrap().to_rgb8();
+        stability_on(&grey_like_dlib(&img), &lm, draws, &mut rng, &mut s);
+    }
+    s
+}
+
+fn print_stability(label: &str, s: &Stability) {
+    for c in [0.1f32, 0.2, 0.3, 0.4, 0.5] {
+        let mut m: Vec<f32> = s.moves.iter().zip(&s.conf).filter(|(_, &k)| k >= c).map(|(&m, _)| m).collect();
+        m.sort_by(f32::total_cmp);
+        if m.is_empty() { continue; }
+        println!("  conf>={c}: {} eyes, median {:.2} p90 {:.2} max {:.2} under0.5 {:.1}%", m.len(), m[m.len()/2], m[m.len()*9/10], m[m.len()-1], 100.0 * m.iter().filter(|&&x| x < 0.5).count() as f32 / m.len() as f32);
+    }
+    let mut m = s.moves.clone();
+    m.sort_by(f32::total_cmp);
+    let pct = |q: f32| m.get(((m.len() as f32 * q) as usize).min(m.len().saturating_sub(1))).copied().unwrap_or(f32::NAN);
+    println!(
+        "{label}: {} eyes found; largest centre move under ±1 px eye-landmark noise: median {:.2} px, 90th pct {:.2} px, \
+         max {:.2} px; {:.1}% of eyes under 0.5 px; found/absent flips {}",
+        s.eyes,
+        pct(0.5),
+        pct(0.9),
+        m.last().copied().unwrap_or(f32::NAN),
+        100.0 * m.iter().filter(|&&x| x < 0.5).count() as f32 / m.len().max(1) as f32,
+        s.flips
+    );
+}
+
+#[test]
+#[ignore = "prints the stability figures (a minute in release)"]
+fn measure_stability() {
+    print_stability("synthetic (300 scenes, 10 draws)", &stability_synthetic(300, 10));
+    print_stability("LFPW train (200 images, 10 draws)", &stability_lfpw(200, 10));
+}
+
+#[test]
+#[ignore = "dev sweep"]
+fn quick() {
+    print("synthetic 300, noise 0.015", &run_scenes(300, 0.015));
+    print_stability("synthetic (100 scenes, 5 draws)", &stability_synthetic(100, 5));
+    print_stability("LFPW train (100 images, 5 draws)", &stability_lfpw(100, 5));
+}

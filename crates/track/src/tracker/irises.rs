@@ -154,6 +154,7 @@ impl IrisSmoother {
             out[k] = Some(Iris {
                 centre: from_eye([st.u.x, st.v.x], frame),
                 radius: (st.rho.x * width).max(0.0) as f32,
+                confidence: m.confidence,
             });
         }
         out
@@ -187,7 +188,7 @@ mod tests {
     #[test]
     fn smooths_noise_follows_head_and_saccades() {
         let mut s = IrisSmoother::new(IrisFilterConfig::default());
-        let iris = |c: Point2| Some(Iris { centre: c, radius: 5.0 });
+        let iris = |c: Point2| Some(Iris { centre: c, radius: 5.0, confidence: 1.0 });
         let (mut raw_err, mut out_err) = (0.0, 0.0);
         for t in 0..60 {
             let dx = 0.8 * t as f32;
