@@ -382,3 +382,31 @@ fn sweep_adaptive_gate() {
         }
     }
 }
+
+/// Iris jitter against eye-corner jitter on the real clips (no iris annotation exists, so the
+/// reference is the head motion the irises ride on: the four eye corners on the same frame triples).
+#[test]
+#[ignore = "all clips, minutes; run with --release --ignored --nocapture"]
+fn iris_jitter_on_real_clips() {
+    use track::tracker::{iris_jitter, landmark_subset_jitter};
+    let mut clips = vec!["carphone.mp4".to_string()];
+    for d in ["d0", "d3", "d6", "d9", "d10", "d11", "d12", "d13", "d14", "d18", "d19", "d20"] {
+        clips.push(format!("liveportrait/{d}.mp4"));
+    }
+    println!("| clip | frames with irises | iris jitter % IOD | eye-corner jitter % IOD | ratio |");
+    println!("|---|---|---|---|---|");
+    for clip in &clips {
+        let (t, _) = track(clip, TrackerConfig::default());
+        let with = t.frames.iter().filter(|f| f.irises.is_some()).count();
+        match (iris_jitter(&t.frames), landmark_subset_jitter(&t.frames, &[36, 39, 42, 45], true)) {
+            (Some(i), Some(c)) => println!(
+                "| {clip} | {with}/{} | {:.3} | {:.3} | {:.2} |",
+                t.frames.len(),
+                i.mean_pct,
+                c.mean_pct,
+                i.mean_pct / c.mean_pct
+            ),
+            _ => println!("| {clip} | {with}/{} | – | – | – |", t.frames.len()),
+        }
+    }
+}

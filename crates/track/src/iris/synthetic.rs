@@ -221,7 +221,8 @@ pub fn render_scene(seed: u64, landmark_noise: f32) -> EyeScene {
         landmarks[36 + i] =
             [p[0] + landmark_noise * iod * rng.normal(), p[1] + landmark_noise * iod * rng.normal()];
     }
-    let truth_of = |e: &Eye| e.open().then(|| Iris { centre: e.to_image(e.iris), radius: e.iris_r, confidence: 1.0 });
+    let truth_of =
+        |e: &Eye| e.open().then(|| Iris { centre: e.to_image(e.iris), radius: e.iris_r, confidence: 1.0 });
     EyeScene {
         image,
         landmarks,

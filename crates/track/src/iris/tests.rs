@@ -7,6 +7,9 @@ struct Figures {
     found: usize,
     closed: usize,
     closed_rejected: usize,
+    /// The same counts with the tracker's confidence floor (irises below it count as absent).
+    found_confident: usize,
+    closed_rejected_confident: usize,
     /// Centre errors in % of the eye width, ours and the eye-landmark centroid's.
     err_pct: Vec<f32>,
     base_pct: Vec<f32>,
@@ -20,6 +23,8 @@ fn run_scenes(scenes: u64, noise: f32) -> Figures {
         found: 0,
         closed: 0,
         closed_rejected: 0,
+        found_confident: 0,
+        closed_rejected_confident: 0,
         err_pct: vec![],
         base_pct: vec![],
         err_px: vec![],
@@ -36,6 +41,7 @@ fn run_scenes(scenes: u64, noise: f32) -> Figures {
                 (None, g) => {
                     f.closed += 1;
                     f.closed_rejected += g.is_none() as usize;
+                    f.closed_rejected_confident += g.is_none_or(|g| g.confidence < MIN_CONFIDENCE) as usize;
                 }
                 (Some(t), g) => {
                     f.open += 1;
@@ -46,6 +52,7 @@ fn run_scenes(scenes: u64, noise: f32) -> Figures {
                     f.base_pct.push(100.0 * (c[0] - t.centre[0]).hypot(c[1] - t.centre[1]) / w);
                     if let Some(g) = g {
                         f.found += 1;
+                        f.found_confident += (g.confidence >= MIN_CONFIDENCE) as usize;
                         let e = (g.centre[0] - t.centre[0]).hypot(g.centre[1] - t.centre[1]);
                         f.err_px.push(e);
                         f.err_pct.push(100.0 * e / w);
@@ -57,6 +64,8 @@ fn run_scenes(scenes: u64, noise: f32) -> Figures {
     }
     f
 }
+
+const MIN_CONFIDENCE: f32 = 0.15;
 
 fn mean(v: &[f32]) -> f32 {
     v.iter().sum::<f32>() / v.len().max(1) as f32
@@ -84,6 +93,12 @@ fn print(label: &str, f: &Figures) {
         mean(&f.base_pct),
         median(&f.base_pct),
         mean(&f.radius_err_pct),
+    );
+    println!(
+        "  with confidence >= {MIN_CONFIDENCE}: open eyes found {} ({:.1}%), closed rejected {}",
+        f.found_confident,
+        100.0 * f.found_confident as f32 / f.open.max(1) as f32,
+        f.closed_rejected_confident
     );
 }
 
@@ -133,16 +148,20 @@ fn closed_small_and_degenerate_eyes_give_none() {
 /// landmark sets, in pixels, and how often the answer flips between found and not found.
 struct Stability {
     moves: Vec<f32>,
-    conf: Vec<f32>,
     flips: usize,
     eyes: usize,
 }
 
-fn stability_on(grey: &GrayImage, landmarks: &[Point2], draws: usize, rng: &mut synthetic::Rng, s: &mut Stability) {
+fn stability_on(
+    grey: &GrayImage,
+    landmarks: &[Point2],
+    draws: usize,
+    rng: &mut synthetic::Rng,
+    s: &mut Stability,
+) {
     let p = IrisParams::default();
     let base = locate_irises(grey, landmarks, &p);
     let mut worst = [0.0f32; 2];
-    let mut worst_at: [Option<Iris>; 2] = [None, None];
     let mut flipped = [false; 2];
     for _ in 0..draws {
         let mut l = landmarks.to_vec();
@@ -154,40 +173,10 @@ fn stability_on(grey: &GrayImage, landmarks: &[Point2], draws: usize, rng: &mut 
         for k in 0..2 {
             match (base[k], got[k]) {
                 (Some(a), Some(b)) => {
-                    let d = (a.centre[0] - b.centre[0]).hypot(a.centre[1] - b.centre[1]);
-                    if d > worst[k] {
-                        worst[k] = d;
-                        worst_at[k] = Some(b);
-                    }
+                    worst[k] = worst[k].max((a.centre[0] - b.centre[0]).hypot(a.centre[1] - b.centre[1]))
                 }
                 (None, None) => {}
                 _ => flipped[k] = true,
-            }
-        }
-    }
-    if let Ok(dir) = std::env::var("DUMP") {
-        for k in 0..2 {
-            if let (Some(a), Some(b)) = (base[k], worst_at[k]) {
-                if worst[k] > 2.0 {
-                    let idx = if k == 0 { LEFT_EYE } else { RIGHT_EYE };
-                    let xs: Vec<f32> = idx.iter().map(|&i| landmarks[i][0]).collect();
-                    let ys: Vec<f32> = idx.iter().map(|&i| landmarks[i][1]).collect();
-                    let (x0, x1) = (xs.iter().cloned().fold(f32::INFINITY, f32::min), xs.iter().cloned().fold(0.0, f32::max));
-                    let (y0, y1) = (ys.iter().cloned().fold(f32::INFINITY, f32::min), ys.iter().cloned().fold(0.0, f32::max));
-                    let pad = 0.3 * (x1 - x0);
-                    let (cx0, cy0) = ((x0 - pad).max(0.0) as u32, (y0 - pad).max(0.0) as u32);
-                    let (cw, ch) = (((x1 - x0 + 2.0 * pad) as u32).min(grey.width() - cx0), ((y1 - y0 + 2.0 * pad) as u32).min(grey.height() - cy0));
-                    let mut img = image::RgbImage::from_fn(cw, ch, |x, y| { let g = grey.get_pixel(cx0 + x, cy0 + y)[0]; image::Rgb([g, g, g]) });
-                    let mut put = |p: Point2, c: [u8; 3]| { let (x, y) = (p[0] - cx0 as f32, p[1] - cy0 as f32); if x >= 0.0 && y >= 0.0 && (x as u32) < cw && (y as u32) < ch { img.put_pixel(x as u32, y as u32, image::Rgb(c)); } };
-                    for (ir, c) in [(a, [255, 0, 0]), (b, [0, 128, 255])] {
-                        for t in 0..64 { let th = t as f32 * 0.098; put([ir.centre[0] + ir.radius * th.cos(), ir.centre[1] + ir.radius * th.sin()], c); }
-                        put(ir.centre, c);
-                    }
-                    for &i in &idx { put(landmarks[i], [0, 255, 0]); }
-                    let n = std::fs::read_dir(&dir).map(|d| d.count()).unwrap_or(0);
-                    let img = image::imageops::resize(&img, cw * 4, ch * 4, image::imageops::FilterType::Nearest);
-                    img.save(format!("{dir}/e{n:03}_{:.0}.png", worst[k])).unwrap();
-                }
             }
         }
     }
@@ -195,14 +184,13 @@ fn stability_on(grey: &GrayImage, landmarks: &[Point2], draws: usize, rng: &mut 
         if base[k].is_some() {
             s.eyes += 1;
             s.moves.push(worst[k]);
-            s.conf.push(base[k].map_or(0.0, |b| b.confidence));
             s.flips += flipped[k] as usize;
         }
     }
 }
 
 fn stability_synthetic(scenes: u64, draws: usize) -> Stability {
-    let mut s = Stability { moves: vec![], conf: vec![], flips: 0, eyes: 0 };
+    let mut s = Stability { moves: vec![], flips: 0, eyes: 0 };
     let mut rng = synthetic::Rng::new(99);
     for seed in 0..scenes {
         let sc = render_scene(seed, 0.015);
@@ -215,7 +203,7 @@ const LFPW: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/la
 
 /// Real faces: LFPW train images with their annotated landmarks.
 fn stability_lfpw(images: usize, draws: usize) -> Stability {
-    let mut s = Stability { moves: vec![], conf: vec![], flips: 0, eyes: 0 };
+    let mut s = Stability { moves: vec![], flips: 0, eyes: 0 };
     let mut rng = synthetic::Rng::new(7);
     let mut names: Vec<_> = std::fs::read_dir(LFPW)
         .expect("shared/data/landmarks/lfpw-train")
@@ -232,15 +220,11 @@ fn stability_lfpw(images: usize, draws: usize) -> Stability {
 }
 
 fn print_stability(label: &str, s: &Stability) {
-    for c in [0.1f32, 0.2, 0.3, 0.4, 0.5] {
-        let mut m: Vec<f32> = s.moves.iter().zip(&s.conf).filter(|(_, &k)| k >= c).map(|(&m, _)| m).collect();
-        m.sort_by(f32::total_cmp);
-        if m.is_empty() { continue; }
-        println!("  conf>={c}: {} eyes, median {:.2} p90 {:.2} max {:.2} under0.5 {:.1}%", m.len(), m[m.len()/2], m[m.len()*9/10], m[m.len()-1], 100.0 * m.iter().filter(|&&x| x < 0.5).count() as f32 / m.len() as f32);
-    }
     let mut m = s.moves.clone();
     m.sort_by(f32::total_cmp);
-    let pct = |q: f32| m.get(((m.len() as f32 * q) as usize).min(m.len().saturating_sub(1))).copied().unwrap_or(f32::NAN);
+    let pct = |q: f32| {
+        m.get(((m.len() as f32 * q) as usize).min(m.len().saturating_sub(1))).copied().unwrap_or(f32::NAN)
+    };
     println!(
         "{label}: {} eyes found; largest centre move under ±1 px eye-landmark noise: median {:.2} px, 90th pct {:.2} px, \
          max {:.2} px; {:.1}% of eyes under 0.5 px; found/absent flips {}",
@@ -260,10 +244,54 @@ fn measure_stability() {
     print_stability("LFPW train (200 images, 10 draws)", &stability_lfpw(200, 10));
 }
 
+fn percentile(v: &[f32], q: f32) -> f32 {
+    let mut m = v.to_vec();
+    m.sort_by(f32::total_cmp);
+    m[((m.len() as f32 * q) as usize).min(m.len() - 1)]
+}
+
+/// The located iris is a continuous function of the eye landmarks: moving them by up to ±1 px moves
+/// the centre by well under a pixel on most eyes (before the soft mask and the continuous search the
+/// median eye moved 1.27 px and one in ten more than 4 px).
 #[test]
-#[ignore = "dev sweep"]
-fn quick() {
-    print("synthetic 300, noise 0.015", &run_scenes(300, 0.015));
-    print_stability("synthetic (100 scenes, 5 draws)", &stability_synthetic(100, 5));
-    print_stability("LFPW train (100 images, 5 draws)", &stability_lfpw(100, 5));
+fn centre_is_stable_under_one_pixel_landmark_noise() {
+    let s = stability_synthetic(60, 4);
+    print_stability("synthetic (60 scenes, 4 draws)", &s);
+    assert!(s.eyes >= 100, "{}", s.eyes);
+    assert!(percentile(&s.moves, 0.5) < 0.5, "median move {}", percentile(&s.moves, 0.5));
+    assert!(percentile(&s.moves, 0.9) < 1.5, "90th percentile move {}", percentile(&s.moves, 0.9));
+    assert!(s.flips <= 2, "found/absent flips {}", s.flips);
+}
+
+/// An eye contour on skin (the landmarks moved one eye width off the eye) or on a closed eye gives no
+/// iris, rather than a guess; every iris found lies inside its eye's (dilated) contour.
+#[test]
+fn absent_when_the_contour_holds_no_iris() {
+    let (mut off_eye, mut guessed) = (0, 0);
+    for seed in 0..40 {
+        let sc = render_scene(seed, 0.0);
+        let grey = grey_like_dlib(&sc.image);
+        for (k, idx) in [LEFT_EYE, RIGHT_EYE].into_iter().enumerate() {
+            let eye: [Point2; 6] = idx.map(|i| sc.landmarks[i]);
+            if let Some(g) = locate_iris(&grey, &eye, &IrisParams::default()) {
+                let c: Vec<[f32; 2]> = eye.to_vec();
+                let (cx, cy) =
+                    (c.iter().map(|p| p[0]).sum::<f32>() / 6.0, c.iter().map(|p| p[1]).sum::<f32>() / 6.0);
+                let dil: Vec<[f32; 2]> =
+                    c.iter().map(|p| [cx + (p[0] - cx) * 1.3, cy + (p[1] - cy) * 1.3]).collect();
+                assert!(
+                    inside_polygon(&dil, g.centre[0], g.centre[1]),
+                    "scene {seed} eye {k}: {g:?} outside {eye:?}"
+                );
+                assert!((0.0..=1.0).contains(&g.confidence));
+            }
+            // Outward, by one eye width: skin beside the eye.
+            let w = sc.eye_widths[k];
+            let dir = if k == 0 { 1.0 } else { -1.0 };
+            let moved = eye.map(|p| [p[0] + dir * 1.1 * w, p[1]]);
+            off_eye += 1;
+            guessed += locate_iris(&grey, &moved, &IrisParams::default()).is_some() as usize;
+        }
+    }
+    assert!(guessed * 10 <= off_eye, "{guessed} of {off_eye} skin-only contours gave an iris");
 }

@@ -29,6 +29,14 @@ pub struct IrisFilterConfig {
     pub restart_nis: f64,
     /// Frames without a measurement after which an eye's filter is dropped.
     pub max_missed: usize,
+    /// Located irises with a lower [`Iris::confidence`] count as absent, in both tracker modes (a
+    /// half-closed eye, a shadow).
+    #[serde(default = "min_confidence")]
+    pub min_confidence: f32,
+}
+
+fn min_confidence() -> f32 {
+    IrisFilterConfig::default().min_confidence
 }
 
 impl Default for IrisFilterConfig {
@@ -40,6 +48,7 @@ impl Default for IrisFilterConfig {
             q_radius: 0.003,
             restart_nis: 9.0,
             max_missed: 3,
+            min_confidence: 0.15,
         }
     }
 }
@@ -125,7 +134,9 @@ impl IrisSmoother {
             };
             let z = to_eye(m.centre, frame);
             let zr = m.radius as f64 / width;
-            let (r2, rr2) = (c.r_centre * c.r_centre, c.r_radius * c.r_radius);
+            // A less clear iris is a noisier measurement (confidence 1 → the configured noise).
+            let trust = (m.confidence as f64).clamp(0.25, 1.0);
+            let (r2, rr2) = (c.r_centre * c.r_centre / trust, c.r_radius * c.r_radius / trust);
             let restart = match &self.eyes[k] {
                 None => true,
                 Some(st) => {

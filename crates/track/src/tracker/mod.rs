@@ -51,7 +51,7 @@
 //! update and the refinement pass), and the jitter of its error is 0.95× per-frame's.
 //!
 //! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
-//! irises, iris_radii, box, confidence}]}`); the irises are located in each frame from its output
+//! irises, iris_radii, iris_confidence, box, confidence}]}`); the irises are located in each frame from its output
 //! landmarks ([`crate::iris`]) and, in Kalman mode, filtered in the eye frames ([`irises`]).
 
 pub mod irises;
@@ -183,14 +183,29 @@ pub struct TrackFrame {
     /// Two iris centres `[left, right]` (subject's left first, [`crate::iris`]); `null` without a face,
     /// or when either eye is closed or shows no iris.
     pub irises: Option<[Point2; 2]>,
-    /// The two iris radii in pixels, beside `irises`.
-    #[serde(default)]
-    pub iris_radii: Option<[f32; 2]>,
+    /// The two irises' radii and confidences, beside `irises` (JSON keys `iris_radii` and
+    /// `iris_confidence`; both absent when `irises` is `null`). The field keeps its first member's
+    /// name so that frames written before the confidence existed, and code building them, still work.
+    #[serde(flatten)]
+    pub iris_radii: Option<IrisDetail>,
     /// The dlib-convention box the ERT ran in.
     #[serde(rename = "box")]
     pub face_box: Option<FaceBox>,
     /// 1 for a typical face shape and a well-predicted measurement, falling to 0 at the loss gates.
     pub confidence: f32,
+}
+
+/// Per-iris details of a [`TrackFrame`], `[left, right]` like its `irises`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IrisDetail {
+    /// Radii in pixels.
+    #[serde(rename = "iris_radii")]
+    pub radii: [f32; 2],
+    /// 0–1, how clearly each iris was seen ([`crate::iris::Iris::confidence`]): a consumer that needs
+    /// one robust iris position (e.g. the neutral pupil) can take a confidence-weighted median over
+    /// several frames. 0 in tracks written before the field existed.
+    #[serde(rename = "iris_confidence", default)]
+    pub confidence: [f32; 2],
 }
 
 /// A whole tracked video.
@@ -516,13 +531,18 @@ impl Tracker {
         match (&out.landmarks, self.config.irises) {
             (Some(points), true) => {
                 let t = Instant::now();
-                let mut found = locate_irises(&grey, points, &IrisParams::default());
+                let min = self.config.iris_filter.min_confidence;
+                let mut found = locate_irises(&grey, points, &IrisParams::default())
+                    .map(|f| f.filter(|i| i.confidence >= min));
                 if self.config.kalman {
                     found = self.irises.update(points, found);
                 }
                 if let [Some(l), Some(r)] = found {
                     out.irises = Some([l.centre, r.centre]);
-                    out.iris_radii = Some([l.radius, r.radius]);
+                    out.iris_radii = Some(IrisDetail {
+                        radii: [l.radius, r.radius],
+                        confidence: [l.confidence, r.confidence],
+                    });
                 }
                 self.stats.iris_time += t.elapsed();
             }
@@ -690,25 +710,43 @@ pub struct Jitter {
 
 /// [`Jitter`] of `frames`; `None` when no three consecutive frames are tracked.
 pub fn jitter(frames: &[TrackFrame]) -> Option<Jitter> {
-    second_difference(frames, |f| f.landmarks.as_deref().filter(|l| l.len() == 68))
+    second_difference(frames, |_, f| f.landmarks.as_deref().filter(|l| l.len() == 68))
 }
 
 /// [`Jitter`] of the two iris centres: the mean second difference over frame triples with both irises
 /// found in all three, in % of the inter-ocular distance (outer eye corners) at the middle frame.
 pub fn iris_jitter(frames: &[TrackFrame]) -> Option<Jitter> {
-    second_difference(frames, |f| f.irises.as_ref().map(|i| &i[..]))
+    second_difference(frames, |_, f| f.irises.as_ref().map(|i| &i[..]))
+}
+
+/// [`Jitter`] of the landmarks `indices` only, over the frames that have irises when `with_irises`
+/// (e.g. the four eye corners 36, 39, 42, 45 on the frames [`iris_jitter`] uses: the head motion the
+/// irises ride on, the reference iris jitter is compared with).
+pub fn landmark_subset_jitter(frames: &[TrackFrame], indices: &[usize], with_irises: bool) -> Option<Jitter> {
+    let subsets: Vec<Option<Vec<Point2>>> = frames
+        .iter()
+        .map(|f| {
+            if with_irises && f.irises.is_none() {
+                return None;
+            }
+            let l = f.landmarks.as_ref().filter(|l| l.len() == 68)?;
+            indices.iter().map(|&i| l.get(i).copied()).collect()
+        })
+        .collect();
+    second_difference(frames, |i, _| subsets[i].as_deref())
 }
 
 /// Mean second difference of the `points` of consecutive frame triples (all three having them, and
 /// landmarks in the middle one), in % of the middle frame's inter-ocular distance.
-fn second_difference<'a>(
+fn second_difference<'a, 'b>(
     frames: &'a [TrackFrame],
-    points: impl Fn(&'a TrackFrame) -> Option<&'a [Point2]>,
+    points: impl Fn(usize, &'a TrackFrame) -> Option<&'b [Point2]>,
 ) -> Option<Jitter> {
     let mut sum = 0.0;
     let mut n = 0;
-    for w in frames.windows(3) {
-        let (Some(a), Some(b), Some(c)) = (points(&w[0]), points(&w[1]), points(&w[2])) else {
+    for (i, w) in frames.windows(3).enumerate() {
+        let (Some(a), Some(b), Some(c)) = (points(i, &w[0]), points(i + 1, &w[1]), points(i + 2, &w[2]))
+        else {
             continue;
         };
         let Some(l) = w[1].landmarks.as_ref().filter(|l| l.len() == 68) else {
@@ -785,7 +823,7 @@ pub fn draw_overlay(image: &mut RgbImage, frame: &TrackFrame) {
                 put(x + d, y, red);
                 put(x, y + d, red);
             }
-            let r = frame.iris_radii.map_or(0.0, |r| r[k]);
+            let r = frame.iris_radii.map_or(0.0, |d| d.radii[k]);
             if r.is_finite() && r > 1.0 && r < 1e4 {
                 let steps = (r * 8.0).ceil() as usize;
                 for i in 0..steps {
@@ -830,6 +868,30 @@ mod tests {
         let mut gap = zig.clone();
         gap[2].landmarks = None;
         assert!(jitter(&gap).is_none());
+    }
+
+    /// The per-iris radii and confidences are optional frame keys: frames without them (older tracks,
+    /// `"iris_radii": null`) read back as `None`, and a frame with them round-trips.
+    #[test]
+    fn iris_detail_keys_are_optional_and_round_trip() {
+        let old = r#"{"index": 3, "time": 0.1, "landmarks": null, "irises": null, "iris_radii": null, "box": null, "confidence": 0.0}"#;
+        let f: TrackFrame = serde_json::from_str(old).unwrap();
+        assert_eq!(f.iris_radii, None);
+        let older =
+            r#"{"index": 3, "time": 0.1, "landmarks": null, "irises": null, "box": null, "confidence": 0.0}"#;
+        assert_eq!(serde_json::from_str::<TrackFrame>(older).unwrap(), f);
+        let radii_only = r#"{"index": 3, "time": 0.1, "landmarks": null, "irises": [[1.0, 2.0], [3.0, 4.0]], "iris_radii": [2.0, 2.5], "box": null, "confidence": 0.0}"#;
+        let g: TrackFrame = serde_json::from_str(radii_only).unwrap();
+        assert_eq!(g.iris_radii, Some(IrisDetail { radii: [2.0, 2.5], confidence: [0.0, 0.0] }));
+        let mut h = frame(0, 0.0);
+        h.irises = Some([[1.0, 2.0], [3.0, 4.0]]);
+        h.iris_radii = Some(IrisDetail { radii: [2.0, 2.5], confidence: [0.75, 0.5] });
+        let json = serde_json::to_string(&h).unwrap();
+        assert!(
+            json.contains(r#""iris_radii":[2.0,2.5]"#) && json.contains(r#""iris_confidence":[0.75,0.5]"#),
+            "{json}"
+        );
+        assert_eq!(serde_json::from_str::<TrackFrame>(&json).unwrap(), h);
     }
 
     #[test]
