@@ -269,6 +269,12 @@ fn weighted_quantile(pairs: &[(f32, f32)], q: f32) -> f32 {
     pairs.last().map_or(0.0, |p| p.0)
 }
 
+/// The expected iris radius in the patch (0.21 of the eye width).
+const R_EXPECTED: f32 = 0.21 * PATCH_EYE_WIDTH;
+
+/// Weight of the radius prior, in score units at a radius 100% off [`R_EXPECTED`].
+const RADIUS_PRIOR: f32 = 1.0;
+
 /// One circle hypothesis in patch coordinates with its score.
 #[derive(Clone, Copy, Debug)]
 struct Circle {
@@ -372,7 +378,10 @@ pub fn locate_iris(grey: &GrayImage, eye: &[Point2; 6], params: &IrisParams) -> 
             }
         }
         let dark = dark / wd.max(8.0);
-        (step + 0.5 * dark) / contrast
+        // A weak prior on the radius (irises are about 0.21 of the eye width): where the pupil alone
+        // and the whole iris score alike, the choice should not flip with a pixel of landmark noise.
+        let size = (r - R_EXPECTED) / R_EXPECTED;
+        (step + 0.5 * dark) / contrast - RADIUS_PRIOR * size * size
     };
 
     // Exhaustive search: every patch pixel inside the lid polygon (1 px margin), every radius.
