@@ -52,7 +52,10 @@
 //!
 //! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
 //! irises, iris_radii, iris_confidence, box, confidence}]}`); the irises are located in each frame from its output
-//! landmarks ([`crate::iris`]) and, in Kalman mode, filtered in the eye frames ([`irises`]).
+//! landmarks ([`crate::iris`]), those below [`IrisFilterConfig::min_confidence`] dropped, and in Kalman
+//! mode filtered in the eye frames ([`irises`], measurement noise scaled by 1/confidence).
+//! `iris_radii` and `iris_confidence` are optional keys: absent when `irises` is `null`, and tracks
+//! written without them still read.
 
 pub mod irises;
 pub mod kalman;
