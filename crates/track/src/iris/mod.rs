@@ -68,6 +68,14 @@
 //! that score close to the iris, where the search can switch; the tracker's [`crate::tracker::irises`]
 //! filter rides out such frames. Eyes narrower than [`IrisParams::min_eye_width`] (8 px; e.g.
 //! carphone's 176×144 face) are skipped.
+//!
+//! Speed (`mpeg4face bench track liveportrait/d0.mp4 --no-peer`, one pinned core, the previous
+//! build in the same session): 8.0–8.2 ms per face (both eyes) against 1.19–1.20 ms for the previous
+//! locator and 0.39–0.44 ms for the ERT; Kalman tracking with irises 76–79 fps against 336 fps. The
+//! exhaustive search (every centre and radius, ≈ 4000 circles of 97 samples per eye) is the cost;
+//! a 2-pixel radius step is ≈ 1.75× faster with the same stability on the synthetic renders (median /
+//! 90th percentile move 0.32 / 1.15 px on 60 scenes) and a mean centre error of 1.58% instead of
+//! 1.38% on 120; a 2-pixel centre grid is not (90th percentile 2.94 px).
 
 pub mod synthetic;
 
