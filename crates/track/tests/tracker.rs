@@ -382,3 +382,70 @@ fn sweep_adaptive_gate() {
         }
     }
 }
+
+/// Iris jitter against eye-corner jitter on the real clips (no iris annotation exists, so the
+/// reference is the head motion the irises ride on: the four eye corners on the same frame triples).
+#[test]
+#[ignore = "all clips, minutes; run with --release --ignored --nocapture"]
+fn iris_jitter_on_real_clips() {
+    use track::tracker::{iris_jitter, landmark_subset_jitter};
+    let mut clips = vec!["carphone.mp4".to_string()];
+    for d in ["d0", "d3", "d6", "d9", "d10", "d11", "d12", "d13", "d14", "d18", "d19", "d20"] {
+        clips.push(format!("liveportrait/{d}.mp4"));
+    }
+    println!("| clip | frames with irises | iris jitter % IOD | eye-corner jitter % IOD | ratio |");
+    println!("|---|---|---|---|---|");
+    for clip in &clips {
+        let (t, _) = track(clip, TrackerConfig::default());
+        let with = t.frames.iter().filter(|f| f.irises.is_some()).count();
+        match (iris_jitter(&t.frames), landmark_subset_jitter(&t.frames, &[36, 39, 42, 45], true)) {
+            (Some(i), Some(c)) => println!(
+                "| {clip} | {with}/{} | {:.3} | {:.3} | {:.2} |",
+                t.frames.len(),
+                i.mean_pct,
+                c.mean_pct,
+                i.mean_pct / c.mean_pct
+            ),
+            _ => println!("| {clip} | {with}/{} | – | – | – |", t.frames.len()),
+        }
+    }
+}
+
+/// One real frame, its tracked landmarks moved by up to ±1 px: the located irises stay within
+/// 0.75 px on five of the six eyes (the closed-loop render's frames 0 and 1, the same image, once gave
+/// irises 12 px apart). The sixth, d19's left eye, has two discs that score alike — the pupil alone
+/// and the whole iris, 3.9 px apart — and the choice between them still flips.
+#[test]
+fn irises_are_stable_under_one_pixel_landmark_noise_on_real_frames() {
+    use track::ert::grey_like_dlib;
+    use track::iris::synthetic::Rng;
+    use track::iris::{locate_irises, IrisParams};
+    let mut rng = Rng::new(5);
+    let mut worst = Vec::new();
+    for clip in ["liveportrait/d0.mp4", "liveportrait/d11.mp4", "liveportrait/d19.mp4"] {
+        let mut t = Tracker::with_default_models(TrackerConfig::default()).unwrap();
+        let f = VideoReader::open(video(clip)).unwrap().next().unwrap().unwrap();
+        let lm = t.process(&f.image, 0, 0.0).landmarks.expect("a face in frame 0");
+        let grey = grey_like_dlib(&f.image);
+        let base = locate_irises(&grey, &lm, &IrisParams::default());
+        assert!(base.iter().all(Option::is_some), "{clip}: {base:?}");
+        let mut w = [0.0f32; 2];
+        for _ in 0..8 {
+            let mut l = lm.clone();
+            for q in &mut l[36..48] {
+                q[0] += rng.uniform(-1.0, 1.0);
+                q[1] += rng.uniform(-1.0, 1.0);
+            }
+            let got = locate_irises(&grey, &l, &IrisParams::default());
+            for k in 0..2 {
+                let (a, b) = (base[k].unwrap(), got[k].expect("still found"));
+                w[k] = w[k].max((a.centre[0] - b.centre[0]).hypot(a.centre[1] - b.centre[1]));
+            }
+        }
+        eprintln!("{clip}: largest centre moves {:.2} / {:.2} px", w[0], w[1]);
+        worst.extend(w);
+    }
+    let steady = worst.iter().filter(|&&m| m < 0.75).count();
+    assert!(steady >= 5, "eyes under 0.75 px: {steady} of 6 ({worst:?})");
+    assert!(worst.iter().all(|&m| m < 5.0), "{worst:?}");
+}
