@@ -137,6 +137,24 @@ pub fn locate_irises(grey: &GrayImage, landmarks: &[Point2], params: &IrisParams
     [locate_iris(grey, &eye(LEFT_EYE), params), locate_iris(grey, &eye(RIGHT_EYE), params)]
 }
 
+/// As [`locate_irises`], each eye searched round where its iris was (`near`, image pixels; see
+/// [`locate_iris_near`]).
+pub fn locate_irises_near(
+    grey: &GrayImage,
+    landmarks: &[Point2],
+    params: &IrisParams,
+    near: [Option<Point2>; 2],
+) -> [Option<Iris>; 2] {
+    if landmarks.len() < 48 {
+        return [None, None];
+    }
+    let eye = |idx: [usize; 6]| -> [Point2; 6] { idx.map(|i| landmarks[i]) };
+    [
+        locate_iris_near(grey, &eye(LEFT_EYE), params, near[0]),
+        locate_iris_near(grey, &eye(RIGHT_EYE), params, near[1]),
+    ]
+}
+
 /// Eye aspect ratio: mean of the two lid openings over the corner distance.
 pub fn eye_aspect_ratio(eye: &[Point2; 6]) -> f32 {
     let d = |a: Point2, b: Point2| (a[0] - b[0]).hypot(a[1] - b[1]);
@@ -277,6 +295,95 @@ fn weighted_quantile(pairs: &[(f32, f32)], q: f32) -> f32 {
     pairs.last().map_or(0.0, |p| p.0)
 }
 
+/// One bilinear sample at a fixed offset from an integer patch pixel.
+#[derive(Clone, Copy, Debug)]
+struct Tap {
+    dx: isize,
+    dy: isize,
+    /// Weights of (x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1).
+    w: [f32; 4],
+}
+
+impl Tap {
+    fn at(du: f32, dv: f32) -> Tap {
+        let (fx0, fy0) = (du.floor(), dv.floor());
+        let (fx, fy) = (du - fx0, dv - fy0);
+        Tap {
+            dx: fx0 as isize,
+            dy: fy0 as isize,
+            w: [(1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy],
+        }
+    }
+}
+
+/// The samples of the circle score (see `locate_iris`) at one radius, for integer centres.
+struct RingTaps {
+    inner: Vec<Tap>,
+    outer: Vec<Tap>,
+    /// The centre, then the disc's interior samples, in the order `score` adds them.
+    dark: Vec<Tap>,
+    /// Extent of all taps: (min dx, max dx, min dy, max dy).
+    extent: (isize, isize, isize, isize),
+}
+
+impl RingTaps {
+    fn new(r: f32, angles: &[(f32, f32)]) -> RingTaps {
+        let inner: Vec<Tap> = angles.iter().map(|&(c, s)| Tap::at((r - 1.5) * c, (r - 1.5) * s)).collect();
+        let outer: Vec<Tap> = angles.iter().map(|&(c, s)| Tap::at((r + 1.5) * c, (r + 1.5) * s)).collect();
+        let mut dark = vec![Tap::at(0.0, 0.0)];
+        for &(c, s) in angles.iter().step_by(2) {
+            for f in [0.3, 0.65] {
+                dark.push(Tap::at(f * r * c, f * r * s));
+            }
+        }
+        let all = inner.iter().chain(&outer).chain(&dark);
+        let extent = all.fold((isize::MAX, isize::MIN, isize::MAX, isize::MIN), |e, t| {
+            (e.0.min(t.dx), e.1.max(t.dx), e.2.min(t.dy), e.3.max(t.dy))
+        });
+        RingTaps { inner, outer, dark, extent }
+    }
+
+    /// The circle's score at integer centre (u, v), or `None` when a tap would leave the patch.
+    fn score(&self, patch: &Patch, u: usize, v: usize, contrast: f32, thr: f32) -> Option<f32> {
+        let (u, v) = (u as isize, v as isize);
+        let (w, h) = (patch.w as isize, patch.h as isize);
+        let (x0, x1, y0, y1) = self.extent;
+        if u + x0 < 0 || u + x1 + 1 > w - 1 || v + y0 < 0 || v + y1 + 1 > h - 1 {
+            return None;
+        }
+        let sample = |t: &Tap| -> (f32, f32) {
+            let i = ((v + t.dy) * w + u + t.dx) as usize;
+            let j = i + patch.w;
+            let p = t.w[0] * patch.pix[i]
+                + t.w[1] * patch.pix[i + 1]
+                + t.w[2] * patch.pix[j]
+                + t.w[3] * patch.pix[j + 1];
+            let m = t.w[0] * patch.mask[i]
+                + t.w[1] * patch.mask[i + 1]
+                + t.w[2] * patch.mask[j]
+                + t.w[3] * patch.mask[j + 1];
+            (p, m)
+        };
+        let (mut step, mut ws) = (0.0, 0.0);
+        for (ti, to) in self.inner.iter().zip(&self.outer) {
+            let (a, ma) = sample(ti);
+            let (b, mb) = sample(to);
+            let wgt = ma * mb;
+            step += wgt * (b - a).clamp(-contrast, contrast);
+            ws += wgt;
+        }
+        let step = step / ws.max(self.inner.len() as f32 / 4.0);
+        let (mut dark, mut wd) = (0.0, 0.0);
+        for t in &self.dark {
+            let (p, m) = sample(t);
+            dark += m * (thr - p);
+            wd += m;
+        }
+        let dark = dark / wd.max(8.0);
+        Some((step + 0.5 * dark) / contrast)
+    }
+}
+
 /// One circle hypothesis in patch coordinates with its score.
 #[derive(Clone, Copy, Debug)]
 struct Circle {
@@ -290,6 +397,23 @@ struct Circle {
 /// lower-lid points); `None` when the eye is closed, too small or shows no iris-like dark disc, or the
 /// best disc's centre lies outside the lid contour.
 pub fn locate_iris(grey: &GrayImage, eye: &[Point2; 6], params: &IrisParams) -> Option<Iris> {
+    locate_iris_near(grey, eye, params, None)
+}
+
+/// Half-width (patch pixels, of [`PATCH_EYE_WIDTH`] per eye width) of the window a tracked iris is
+/// searched in: a saccade of about 20° moves the iris by about 0.13 eye widths in a frame.
+const NEAR_WINDOW: f32 = 6.0;
+
+/// As [`locate_iris`], searching only circles centred within a window round `near` (image pixels:
+/// where the iris was in the previous frame) — a fraction of the cost in a tracked video. The rival
+/// for the confidence comes from a coarse grid over the whole eye. If the window's best circle lies
+/// on its border the iris may have left it, and the whole eye is searched as without `near`.
+pub fn locate_iris_near(
+    grey: &GrayImage,
+    eye: &[Point2; 6],
+    params: &IrisParams,
+    near: Option<Point2>,
+) -> Option<Iris> {
     if grey.width() < 2 || grey.height() < 2 || eye.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
         return None;
     }
@@ -389,21 +513,66 @@ pub fn locate_iris(grey: &GrayImage, eye: &[Point2; 6], params: &IrisParams) -> 
         poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
     let (v_lo, v_hi) =
         poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
-    let mut candidates: Vec<Circle> = Vec::new();
-    for v in (v_lo.floor().max(0.0) as usize)..=(v_hi.ceil() as usize).min(ph - 1) {
-        for u in (u_lo.floor().max(0.0) as usize)..=(u_hi.ceil() as usize).min(pw - 1) {
-            let (uf, vf) = (u as f32, v as f32);
-            if signed_distance(&poly, uf, vf) < -1.0 {
-                continue;
-            }
-            let mut r = r_min;
-            while r <= r_max + 1e-3 {
-                candidates.push(Circle { score: score(uf, vf, r), u: uf, v: vf, r });
-                r += 1.0;
+    // The grid's circles all sample at the same sub-pixel offsets from integer centres, so each
+    // radius's bilinear taps are computed once (`RingTaps`); circles whose taps would leave the patch
+    // fall back to `score`. Same function, about 3× faster.
+    let mut radii = vec![];
+    let mut r = r_min;
+    while r <= r_max + 1e-3 {
+        radii.push(r);
+        r += 1.0;
+    }
+    let taps: Vec<RingTaps> = radii.iter().map(|&r| RingTaps::new(r, &angles)).collect();
+    let grid = |window: Option<[f32; 2]>, step: usize| -> Vec<Circle> {
+        let (mut ul, mut uh, mut vl, mut vh) = (u_lo.floor(), u_hi.ceil(), v_lo.floor(), v_hi.ceil());
+        if let Some([pu, pv]) = window {
+            (ul, uh, vl, vh) = (
+                ul.max(pu - NEAR_WINDOW),
+                uh.min(pu + NEAR_WINDOW),
+                vl.max(pv - NEAR_WINDOW),
+                vh.min(pv + NEAR_WINDOW),
+            );
+        }
+        let mut out = Vec::new();
+        if uh < ul || vh < vl {
+            return out;
+        }
+        for v in ((vl.max(0.0) as usize)..=(vh.max(0.0) as usize).min(ph - 1)).step_by(step) {
+            for u in ((ul.max(0.0) as usize)..=(uh.max(0.0) as usize).min(pw - 1)).step_by(step) {
+                let (uf, vf) = (u as f32, v as f32);
+                if signed_distance(&poly, uf, vf) < -1.0 {
+                    continue;
+                }
+                for (&r, t) in radii.iter().zip(&taps) {
+                    let sc = t.score(&patch, u, v, contrast, thr).unwrap_or_else(|| score(uf, vf, r));
+                    out.push(Circle { score: sc, u: uf, v: vf, r });
+                }
             }
         }
-    }
-    let mut best = *candidates.iter().max_by(|a, b| a.score.total_cmp(&b.score))?;
+        out
+    };
+    let best_of = |c: &[Circle]| c.iter().max_by(|a, b| a.score.total_cmp(&b.score)).copied();
+    let window = near.filter(|p| p[0].is_finite() && p[1].is_finite()).map(|p| frame.to_patch(p));
+    let windowed = window.and_then(|w| {
+        let c = grid(Some(w), 1);
+        let b = best_of(&c)?;
+        let inside = (b.u - w[0]).abs() < NEAR_WINDOW - 0.5 && (b.v - w[1]).abs() < NEAR_WINDOW - 0.5;
+        inside.then(|| {
+            // the rival search needs the rest of the eye: a coarse grid of it joins the window's circles
+            let mut all = c;
+            all.extend(
+                grid(None, 3)
+                    .into_iter()
+                    .filter(|x| (x.u - w[0]).abs() > NEAR_WINDOW || (x.v - w[1]).abs() > NEAR_WINDOW),
+            );
+            all
+        })
+    });
+    let candidates = match windowed {
+        Some(c) => c,
+        None => grid(None, 1),
+    };
+    let mut best = best_of(&candidates)?;
     // Pattern search to an eighth of a patch pixel round the best grid point: the local maximum of a
     // continuous score, so the answer moves continuously with the image and the landmarks as long as
     // the same maximum stays the best.

@@ -69,7 +69,7 @@ use serde::{Deserialize, Serialize};
 use crate::detect::adapter::dlib_box_from_landmarks;
 use crate::detect::{FaceDetector, FallbackDetector};
 use crate::ert::{grey_like_dlib, ShapePredictor};
-use crate::iris::{locate_irises, IrisParams};
+use crate::iris::{locate_irises_near, IrisParams};
 use crate::landmarks::{FaceBox, Point2};
 use crate::shape::Similarity2;
 use crate::video::{Frame, VideoError, VideoReader};
@@ -284,7 +284,15 @@ pub struct Tracker {
     model_name: String,
     method: LandmarkMethod,
     irises: IrisSmoother,
+    /// The last located (unsmoothed) irises, where the next frame's search is centred, and the
+    /// frames since the last search of the whole eye.
+    near_irises: [Option<Point2>; 2],
+    since_full_iris_search: usize,
 }
+
+/// A tracked iris is searched round its last position ([`crate::iris::locate_iris_near`]); every
+/// this many frames the whole eye is searched again, so a wrong disc cannot hold the track.
+const FULL_IRIS_SEARCH_EVERY: usize = 8;
 
 /// Which landmark model the tracker runs in each frame's box.
 #[derive(Clone, Debug)]
@@ -341,6 +349,8 @@ impl Tracker {
             model_name,
             method: LandmarkMethod::Ert,
             irises: IrisSmoother::new(iris_filter),
+            near_irises: [None, None],
+            since_full_iris_search: 0,
         }
     }
 
@@ -375,6 +385,7 @@ impl Tracker {
     pub fn reset(&mut self) {
         self.state = None;
         self.irises.reset();
+        self.near_irises = [None, None];
     }
 
     /// Whether a track is currently held.
@@ -541,8 +552,16 @@ impl Tracker {
             (Some(points), true) => {
                 let t = Instant::now();
                 let min = self.config.iris_filter.min_confidence;
-                let mut found = locate_irises(&grey, points, &IrisParams::default())
-                    .map(|f| f.filter(|i| i.confidence >= min));
+                let near = if self.config.kalman && self.since_full_iris_search < FULL_IRIS_SEARCH_EVERY {
+                    self.since_full_iris_search += 1;
+                    self.near_irises
+                } else {
+                    self.since_full_iris_search = 0;
+                    [None, None]
+                };
+                let raw = locate_irises_near(&grey, points, &IrisParams::default(), near);
+                self.near_irises = raw.map(|i| i.map(|i| i.centre));
+                let mut found = raw.map(|f| f.filter(|i| i.confidence >= min));
                 if self.config.kalman {
                     found = self.irises.update(points, found);
                 }
@@ -555,7 +574,10 @@ impl Tracker {
                 }
                 self.stats.iris_time += t.elapsed();
             }
-            _ => self.irises.reset(),
+            _ => {
+                self.irises.reset();
+                self.near_irises = [None, None];
+            }
         }
         out
     }
@@ -651,6 +673,7 @@ impl Tracker {
                 self.stats.losses += 1;
                 self.state = None;
                 self.irises.reset();
+                self.near_irises = [None, None];
                 self.acquire(rgb, grey, &mut out);
             }
         }
