@@ -170,7 +170,7 @@ pub fn run(a: &BenchRunArgs) -> anyhow::Result<()> {
     }
 
     // track (sequential)
-    let mut tracker = new_tracker(0)?;
+    let mut tracker = new_tracker(0, true)?;
     let t = Instant::now();
     let tracked: Vec<_> = frames.iter().map(|f| tracker.process(&f.image, f.index, f.time_s)).collect();
     let track_t = StageTime::new(t.elapsed().as_secs_f64(), frames.len());

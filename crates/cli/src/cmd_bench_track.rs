@@ -90,6 +90,8 @@ struct Ours {
     track_detect_ms: f64,
     track_kalman_other_ms: f64,
     track_with_decode_fps: f64,
+    /// The same tracking without the iris locator: the work dlib's loop does (landmarks only).
+    track_no_iris_fps: f64,
     per_frame_detection_fps: f64,
 }
 
@@ -107,6 +109,8 @@ struct BenchReport {
     /// ours / dlib: tracking fps (ours Kalman-PCA vs dlib re-detecting every N frames), and dlib time /
     /// ours for the landmark fit and the detector.
     ratio_track_fps: Option<f64>,
+    /// ours without irises / dlib re-detecting (the same work: 68 landmarks per frame).
+    ratio_track_no_iris_fps: Option<f64>,
     ratio_landmark_speed: Option<f64>,
     ratio_detect_speed: Option<f64>,
 }
@@ -252,6 +256,15 @@ fn run_track(a: &BenchTrackArgs) -> anyhow::Result<()> {
     let (g, l, i, d) =
         (ms(st.grey_time, n), ms(st.landmark_time, n), ms(st.iris_time, n), ms(st.detect_time, n));
 
+    let mut no_iris =
+        Tracker::with_default_models(TrackerConfig { irises: false, ..TrackerConfig::default() })
+            .map_err(|e| user(format!("tracker models: {e}")))?;
+    let t = Instant::now();
+    for f in &frames {
+        std::hint::black_box(no_iris.process(&f.image, f.index, f.time_s));
+    }
+    let track_no_iris_fps = n as f64 / t.elapsed().as_secs_f64();
+
     let mut per_frame = Tracker::with_default_models(TrackerConfig::per_frame())
         .map_err(|e| user(format!("tracker models: {e}")))?;
     let m = n.min(30);
@@ -278,6 +291,7 @@ fn run_track(a: &BenchTrackArgs) -> anyhow::Result<()> {
         track_detect_ms: d,
         track_kalman_other_ms: (total_ms - g - l - i - d).max(0.0),
         track_with_decode_fps: n as f64 / (decode_s + track_s),
+        track_no_iris_fps,
         per_frame_detection_fps: per_frame_fps,
     };
     let (peer, peer_error) = if a.no_peer {
@@ -297,6 +311,7 @@ fn run_track(a: &BenchTrackArgs) -> anyhow::Result<()> {
         frames: n,
         cpus,
         ratio_track_fps: p_redetect.map(|p| ours.track_fps / p),
+        ratio_track_no_iris_fps: p_redetect.map(|p| ours.track_no_iris_fps / p),
         ratio_landmark_speed: p_landmark
             .filter(|_| ours.ert_ms_per_face > 0.0)
             .map(|p| p / ours.ert_ms_per_face),
@@ -326,6 +341,7 @@ fn run_track(a: &BenchTrackArgs) -> anyhow::Result<()> {
         o.track_grey_ms, o.track_landmark_ms, o.track_iris_ms, o.track_detect_ms, o.track_kalman_other_ms
     );
     println!("    tracking incl. decode     {:8.1} fps", o.track_with_decode_fps);
+    println!("    tracking without irises   {:8.1} fps (landmarks only, as the peer)", o.track_no_iris_fps);
     println!("    detect + ERT every frame  {:8.1} fps", o.per_frame_detection_fps);
     match &r.peer_error {
         Some(e) => println!("  dlib peer: not run — {e}"),
@@ -345,8 +361,9 @@ fn run_track(a: &BenchTrackArgs) -> anyhow::Result<()> {
             println!("    detect every frame        {:>8} fps", p("detect_every_frame_fps"));
             let x = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.2}×"));
             println!(
-                "  ratios: tracking fps ours/dlib {}, landmark speed {}, detection speed {}",
+                "  ratios: tracking fps ours/dlib {} with irises, {} without (the peer's work), landmark speed {}, detection speed {}",
                 x(r.ratio_track_fps),
+                x(r.ratio_track_no_iris_fps),
                 x(r.ratio_landmark_speed),
                 x(r.ratio_detect_speed)
             );

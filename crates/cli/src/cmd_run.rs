@@ -56,6 +56,9 @@ pub struct RunArgs {
     /// Which face to follow: 0 = the largest, 1 = the second largest, ...
     #[arg(long, default_value_t = 0)]
     pub face: usize,
+    /// Skip the iris locator: no eyeball FAPs (23–26), about 3× faster tracking.
+    #[arg(long)]
+    pub no_irises: bool,
     /// Height in pixels of the rendered face (and of side_by_side.mp4).
     #[arg(long, default_value_t = 512)]
     pub size: u32,
@@ -255,8 +258,8 @@ pub fn open_video(args: &RunArgs) -> anyhow::Result<(VideoReader, String)> {
 }
 
 /// The Kalman-PCA tracker with the default models, following face number `face`.
-pub fn new_tracker(face: usize) -> anyhow::Result<Tracker> {
-    crate::cmd_track::new_tracker(true, face)
+pub fn new_tracker(face: usize, irises: bool) -> anyhow::Result<Tracker> {
+    crate::cmd_track::new_tracker(true, face, irises)
 }
 
 /// Track every frame; a decoding error ends the track at the last good frame with a warning.
@@ -393,7 +396,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let path = FapPath::from_args(args.camera.as_deref(), args.mapper.as_deref())?;
     let data = data_dir(&args.data);
     let (model, engine) = load_model(&args.model, &data)?;
-    let mut tracker = new_tracker(args.face)?;
+    let mut tracker = new_tracker(args.face, !args.no_irises)?;
     let (mut reader, name) = open_video(args)?;
     let info = reader.info().clone();
     let mut warnings = Vec::new();
@@ -546,7 +549,7 @@ struct LiveLine {
 fn run_live(args: &RunArgs) -> anyhow::Result<()> {
     use std::io::Write;
     let path = FapPath::from_args(args.camera.as_deref(), args.mapper.as_deref())?.per_frame();
-    let mut tracker = new_tracker(args.face)?;
+    let mut tracker = new_tracker(args.face, !args.no_irises)?;
     let (mut reader, name) = open_video(args)?;
     let info = reader.info().clone();
     // The neutral frame and the current one, as a two-frame track that is reused every frame.
@@ -664,6 +667,7 @@ pub fn run_demo(a: &DemoArgs) -> anyhow::Result<()> {
         model: a.model.clone(),
         neutral: None,
         face: 0,
+        no_irises: false,
         size: 512,
         no_video: false,
         live: false,

@@ -320,6 +320,7 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
             model: "canonical".into(),
             neutral: Some(0),
             face: 0,
+            no_irises: false,
             size: 256,
             no_video: a.keep.is_none(),
             live: false,

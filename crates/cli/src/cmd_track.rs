@@ -66,6 +66,10 @@ pub struct TrackArgs {
     /// Which face to follow when (re)detecting: 0 = the largest, 1 = the second largest, ...
     #[arg(long, default_value_t = 0)]
     pub face: usize,
+    /// Skip the iris locator (no irises in the output, no eyeball FAPs downstream): about 3× faster
+    /// tracking (`mpeg4face bench track` prints both).
+    #[arg(long)]
+    pub no_irises: bool,
     /// Track the video both ways (Kalman and per-frame), print jitter, frames tracked and speed.
     #[arg(long)]
     pub jitter_report: bool,
@@ -123,13 +127,13 @@ fn open_input(a: &TrackArgs) -> anyhow::Result<(VideoReader, String)> {
     Ok((open(video)?, video.display().to_string()))
 }
 
-pub fn new_tracker(kalman: bool, face: usize) -> anyhow::Result<Tracker> {
-    let config = TrackerConfig { kalman, face, ..TrackerConfig::default() };
+pub fn new_tracker(kalman: bool, face: usize, irises: bool) -> anyhow::Result<Tracker> {
+    let config = TrackerConfig { kalman, face, irises, ..TrackerConfig::default() };
     Tracker::with_default_models(config).map_err(|e| user(format!("loading the tracker's models: {e}")))
 }
 
-fn new_tracker_with(kalman: bool, face: usize, method: TrackMethod) -> anyhow::Result<Tracker> {
-    let mut t = new_tracker(kalman, face)?;
+fn new_tracker_with(kalman: bool, face: usize, irises: bool, method: TrackMethod) -> anyhow::Result<Tracker> {
+    let mut t = new_tracker(kalman, face, irises)?;
     let asm = || AsmModel::default_model().map_err(|e| user(format!("loading the ASM model: {e}")));
     match method {
         TrackMethod::Ert => {}
@@ -164,7 +168,7 @@ pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
         }
     }
     let (mut reader, name) = open_input(a)?;
-    let mut tracker = new_tracker_with(!a.no_kalman, a.face, a.method)?;
+    let mut tracker = new_tracker_with(!a.no_kalman, a.face, !a.no_irises, a.method)?;
     let info = reader.info().clone();
     let mut writer = match &a.overlay {
         Some(p) => Some(VideoWriter::create(p, info.width, info.height, info.fps).map_err(user)?),
@@ -267,7 +271,7 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
     let decode_fps = n as f64 / t.elapsed().as_secs_f64().max(1e-9);
     let mut modes = Vec::new();
     for kalman in [true, false] {
-        let mut tracker = new_tracker_with(kalman, a.face, a.method)?;
+        let mut tracker = new_tracker_with(kalman, a.face, !a.no_irises, a.method)?;
         let mut reader = open(video)?;
         let t = Instant::now();
         let track = tracker
