@@ -9,12 +9,14 @@
 //!
 //! Measured (`mpeg4face bench track carphone720.mp4`, carphone upscaled to 720×576 with
 //! `ffmpeg -i carphone.mp4 -vf scale=720:576 -c:v libx264 -crf 18 carphone720.mp4`, 120 frames, one
-//! pinned core of the shared 2-core machine, load average ≈ 4): ours — decode 172 fps, detection
-//! (SeetaFace then Haar) 63 ms, ERT 0.62 ms per face, irises 1.29 ms per face, Kalman-PCA tracking
-//! 346 fps with irises (per frame: grey 0.55 + landmarks 0.44 + irises 1.30 + detection 0.56 +
-//! Kalman/other 0.04 ms), every frame tracked with one detection; dlib 20.0.1 — HOG detection 38 ms,
-//! landmarks 0.90 ms per face, re-detection every 10th frame 198 fps (no irises), detection every frame
-//! 24 fps. Ratios: tracking 1.75× dlib's, landmark fit 1.46× faster, detection 0.60× (slower).
+//! pinned core of the shared 2-core machine, 2026-12-15, load average ≈ 1.6): ours — decode 180 fps,
+//! detection (SeetaFace then Haar) 66 ms, ERT 0.45 ms per face, irises 6.2 ms per face searched over
+//! the whole eye (the continuous locator), Kalman-PCA tracking 137 fps with irises (per frame: grey
+//! 0.72 + landmarks 0.87 + irises 5.1 + detection 0.53 + Kalman/other 0.09 ms; tracked irises are
+//! searched round their last position) and 479 fps without them; every frame tracked with one
+//! detection; dlib 20.0.1 — HOG detection 38 ms, landmarks 0.85 ms per face, re-detection every 10th
+//! frame 199 fps (no irises), detection every frame 22 fps. Ratios: tracking 2.41× dlib's for the same
+//! work (landmarks only), 0.69× with our irises on top; landmark fit 1.87× faster, detection 0.58×.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
