@@ -3,33 +3,18 @@
 //! closed-loop render of `mpeg4face selftest`), then `train-mapper` on a corpus that holds it, and
 //! the bad inputs it must refuse without writing anything.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 use std::sync::OnceLock;
 
-fn data() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-}
-
-fn mpeg4face(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mpeg4face"))
-        .args(args)
-        .env("MPEG4FACE_DATA", data())
-        .output()
-        .expect("running mpeg4face")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
+mod common;
+use common::{data, mpeg4face, stderr};
 
 fn have_models() -> bool {
-    let ok = Path::new("/usr/share/dlib/shape_predictor_68_face_landmarks.dat").exists()
-        && data().join("models3d/menpo3d-james/james.obj").exists();
-    if !ok {
-        eprintln!("skipped: dlib's model or the james scan is missing");
+    let scan = data().join("models3d/menpo3d-james/james.obj").exists();
+    if !scan {
+        eprintln!("skipped: the james scan is missing");
     }
-    ok
+    common::have_dlib_model() && scan
 }
 
 /// A 40-frame closed-loop render kept on disk: selftest.mp4, camera.json, truth.fap and the camera

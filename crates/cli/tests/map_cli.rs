@@ -2,31 +2,14 @@
 //! frames lost, and on the bad inputs it must refuse clearly.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::OnceLock;
 
-fn data() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-}
-
-fn mpeg4face(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mpeg4face"))
-        .args(args)
-        .env("MPEG4FACE_DATA", data())
-        .output()
-        .expect("running mpeg4face")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
+mod common;
+use common::{data, mpeg4face, no_temp_files, stderr};
 
 fn have_models() -> bool {
-    let ok = Path::new("/usr/share/dlib/shape_predictor_68_face_landmarks.dat").exists();
-    if !ok {
-        eprintln!("skipped: dlib's model is missing (scripts/install-deps.sh installs libdlib-data)");
-    }
-    ok
+    common::have_dlib_model()
 }
 
 /// carphone.mp4 (120 frames of a man talking in a car) tracked once for all tests.
@@ -45,13 +28,6 @@ fn carphone_track() -> &'static (tempfile::TempDir, PathBuf) {
 fn summary(o: &Output) -> serde_json::Value {
     assert!(o.status.success(), "{}", stderr(o));
     serde_json::from_slice(&o.stdout).unwrap()
-}
-
-fn no_temp_files(dir: &Path) {
-    for e in std::fs::read_dir(dir).unwrap() {
-        let name = e.unwrap().file_name().to_string_lossy().to_string();
-        assert!(!name.ends_with(".tmp") && !name.starts_with('.'), "left behind: {name}");
-    }
 }
 
 fn correlation(a: &[f64], b: &[f64]) -> f64 {

@@ -1,38 +1,13 @@
 //! `mpeg4face run` / `run --live` / `selftest` end to end on real clips, and on the bad inputs the
 //! integrated system must survive (issue: reliability of the integrated system).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 
-fn data() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-}
+mod common;
+use common::{data, mpeg4face, no_temp_files, stderr};
 
 fn have_models() -> bool {
-    let ok = Path::new("/usr/share/dlib/shape_predictor_68_face_landmarks.dat").exists();
-    if !ok {
-        eprintln!("skipped: dlib's model is missing (scripts/install-deps.sh installs libdlib-data)");
-    }
-    ok
-}
-
-fn mpeg4face(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mpeg4face"))
-        .args(args)
-        .env("MPEG4FACE_DATA", data())
-        .output()
-        .expect("running mpeg4face")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
-
-fn no_temp_files(dir: &Path) {
-    for e in std::fs::read_dir(dir).unwrap() {
-        let name = e.unwrap().file_name().to_string_lossy().to_string();
-        assert!(!name.ends_with(".tmp") && !name.starts_with('.'), "left behind: {name}");
-    }
+    common::have_dlib_model()
 }
 
 #[test]

@@ -508,21 +508,26 @@ mod tests {
     use crate::pnp::HeadAngles;
     use crate::synthetic::{self, Rng};
 
+    /// Frontal in frame 0 (the neutral frame), then a random head pose.
+    fn head_angles(k: usize, rng: &mut Rng) -> HeadAngles {
+        if k == 0 {
+            HeadAngles { pitch: 0.0, yaw: 0.0, roll: 0.0 }
+        } else {
+            HeadAngles {
+                pitch: rng.uniform(-0.2, 0.2),
+                yaw: rng.uniform(-0.3, 0.3),
+                roll: rng.uniform(-0.1, 0.1),
+            }
+        }
+    }
+
     fn synthetic_track(cam: &Camera, n: usize, rng: &mut Rng) -> (Track2d, Vec<HeadAngles>) {
         let model = FaceModel3d::default_face().points;
         let base = with_irises(&model);
         let mut frames = Vec::new();
         let mut angles = Vec::new();
         for k in 0..n {
-            let a = if k == 0 {
-                HeadAngles { pitch: 0.0, yaw: 0.0, roll: 0.0 }
-            } else {
-                HeadAngles {
-                    pitch: rng.uniform(-0.2, 0.2),
-                    yaw: rng.uniform(-0.3, 0.3),
-                    roll: rng.uniform(-0.1, 0.1),
-                }
-            };
+            let a = head_angles(k, rng);
             let pose = HeadPose::from_angles(&a, Vector3::new(0.0, 0.0, 600.0));
             let mut pts = base.clone();
             if k % 2 == 1 {
@@ -580,15 +585,7 @@ mod tests {
         let mut gaze = Vec::new();
         for k in 0..n {
             let g = if k < 12 { (0.0, 0.0) } else { (rng.uniform(-0.4, 0.4), rng.uniform(-0.3, 0.3)) };
-            let head = if k == 0 {
-                HeadAngles { pitch: 0.0, yaw: 0.0, roll: 0.0 }
-            } else {
-                HeadAngles {
-                    pitch: rng.uniform(-0.2, 0.2),
-                    yaw: rng.uniform(-0.3, 0.3),
-                    roll: rng.uniform(-0.1, 0.1),
-                }
-            };
+            let head = head_angles(k, rng);
             let pose = HeadPose::from_angles(&head, Vector3::new(0.0, 0.0, 600.0));
             let mut pts = base.clone();
             for eye in [68, 69] {

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use track::tracker::{jitter, Track, TrackFrame, Tracker, TrackerConfig};
+use track::tracker::{jitter, Track, TrackFrame, Tracker, TrackerConfig, TrackerStats};
 use track::video::VideoReader;
 
 fn video(name: &str) -> PathBuf {
@@ -97,18 +97,20 @@ fn distance_pct(a: &[TrackFrame], b: &[TrackFrame]) -> (f32, usize) {
     (100.0 * d / n.max(1) as f32, n)
 }
 
+/// Every frame through a tracker with `config`: its output and statistics.
+fn track_frames(frames: &[track::video::Frame], config: TrackerConfig) -> (Vec<TrackFrame>, TrackerStats) {
+    let mut t = Tracker::with_default_models(config).unwrap();
+    let out = frames.iter().map(|f| t.process(&f.image, f.index, f.time_s)).collect();
+    (out, t.stats)
+}
+
 #[test]
 #[ignore = "parameter sweep; run with --ignored --nocapture"]
 fn sweep_noise_levels() {
     let clips = ["carphone.mp4", "liveportrait/d0.mp4", "liveportrait/d10.mp4"];
     for clip in clips {
         let frames: Vec<_> = VideoReader::open(video(clip)).unwrap().map(|f| f.unwrap()).collect();
-        let run = |c: TrackerConfig| {
-            let mut t = Tracker::with_default_models(c).unwrap();
-            let out: Vec<TrackFrame> =
-                frames.iter().map(|f| t.process(&f.image, f.index, f.time_s)).collect();
-            (out, t.stats)
-        };
+        let run = |c: TrackerConfig| track_frames(&frames, c);
         let (base, _) = run(TrackerConfig::per_frame());
         eprintln!("{clip}: per-frame jitter {:?}", jitter(&base));
         for rm in [1.0, 2.0, 4.0] {
@@ -356,12 +358,7 @@ fn sweep_adaptive_gate() {
         .unwrap_or_else(|_| "0:1:1:0;0:1:1:0.1;4:1:1:0.1;4:1:1:0.05".to_string());
     for clip in clips.split(',') {
         let frames: Vec<_> = VideoReader::open(video(clip)).unwrap().map(|f| f.unwrap()).collect();
-        let run = |c: TrackerConfig| {
-            let mut t = Tracker::with_default_models(c).unwrap();
-            let out: Vec<TrackFrame> =
-                frames.iter().map(|f| t.process(&f.image, f.index, f.time_s)).collect();
-            (out, t.stats)
-        };
+        let run = |c: TrackerConfig| track_frames(&frames, c);
         let (base, _) = run(TrackerConfig::per_frame());
         let jb = jitter(&base).unwrap().mean_pct;
         eprintln!("{clip}: per-frame jitter {jb:.3}");

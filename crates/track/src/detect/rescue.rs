@@ -92,19 +92,25 @@ pub fn render_view(image: &GrayImage, view: &View, max_side: u32) -> Option<(Gra
         centre_in: [(w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0],
         centre_out: [(ow - 1.0) / 2.0, (oh - 1.0) / 2.0],
     };
+    let out = warp(image, ow as u32, oh as u32, |p| t.to_image(p));
+    Some((out, t))
+}
+
+/// An `out_w` × `out_h` image whose pixel p is `image` sampled bilinearly at `to_image(p)`, edge
+/// pixels repeated outside it. `image` must not be empty.
+fn warp(image: &GrayImage, out_w: u32, out_h: u32, to_image: impl Fn([f32; 2]) -> [f32; 2]) -> GrayImage {
+    let (wi, hi) = (image.width() as i64, image.height() as i64);
     let src = image.as_raw();
-    let (wi, hi) = (w as i64, h as i64);
     let at = |x: i64, y: i64| src[(y.clamp(0, hi - 1) * wi + x.clamp(0, wi - 1)) as usize] as f32;
-    let out = GrayImage::from_fn(ow as u32, oh as u32, |x, y| {
-        let p = t.to_image([x as f32, y as f32]);
+    GrayImage::from_fn(out_w, out_h, |x, y| {
+        let p = to_image([x as f32, y as f32]);
         let (fx, fy) = (p[0].floor(), p[1].floor());
         let (dx, dy) = (p[0] - fx, p[1] - fy);
         let (x0, y0) = (fx as i64, fy as i64);
         let v = (1.0 - dy) * ((1.0 - dx) * at(x0, y0) + dx * at(x0 + 1, y0))
             + dy * ((1.0 - dx) * at(x0, y0 + 1) + dx * at(x0 + 1, y0 + 1));
         image::Luma([v.round().clamp(0.0, 255.0) as u8])
-    });
-    Some((out, t))
+    })
 }
 
 /// How well the landmark model fits a candidate (see the module doc).
@@ -150,18 +156,8 @@ pub fn aligned_crop(
     if wi == 0 || hi == 0 {
         return None;
     }
-    let src = image.as_raw();
-    let at = |x: i64, y: i64| src[(y.clamp(0, hi - 1) * wi + x.clamp(0, wi - 1)) as usize] as f32;
     let to_image = compose(&model_to_image, &crop_to_model);
-    let crop = GrayImage::from_fn(CROP_SIDE, CROP_SIDE, |x, y| {
-        let p = to_image.apply([x as f32, y as f32]);
-        let (fx, fy) = (p[0].floor(), p[1].floor());
-        let (dx, dy) = (p[0] - fx, p[1] - fy);
-        let (x0, y0) = (fx as i64, fy as i64);
-        let v = (1.0 - dy) * ((1.0 - dx) * at(x0, y0) + dx * at(x0 + 1, y0))
-            + dy * ((1.0 - dx) * at(x0, y0 + 1) + dx * at(x0 + 1, y0 + 1));
-        image::Luma([v.round().clamp(0.0, 255.0) as u8])
-    });
+    let crop = warp(image, CROP_SIDE, CROP_SIDE, |p| to_image.apply(p));
     Some((crop, points.iter().map(|&p| image_to_crop.apply(p)).collect()))
 }
 

@@ -384,6 +384,37 @@ impl RingTaps {
     }
 }
 
+/// Edge directions of the circle score and, per radius of the grid search (0.14–0.30 of the eye
+/// width, 1 patch pixel apart), its bilinear taps: constants, built once.
+fn score_tables() -> &'static ScoreTables {
+    static TABLES: std::sync::OnceLock<ScoreTables> = std::sync::OnceLock::new();
+    TABLES.get_or_init(|| {
+        let angles: Vec<(f32, f32)> = (0..N_EDGE)
+            .map(|i| {
+                let a = i as f32 * std::f32::consts::TAU / N_EDGE as f32;
+                (a.cos(), a.sin())
+            })
+            .collect();
+        let (r_min, r_max) = GRID_RADII;
+        let mut rings = vec![];
+        let mut r = r_min;
+        while r <= r_max + 1e-3 {
+            rings.push((r, RingTaps::new(r, &angles)));
+            r += 1.0;
+        }
+        (angles, rings)
+    })
+}
+
+/// (cos, sin) of the edge directions, and (radius, taps) per grid radius.
+type ScoreTables = (Vec<(f32, f32)>, Vec<(f32, RingTaps)>);
+
+/// Directions round a circle at which its edge is sampled.
+const N_EDGE: usize = 32;
+
+/// Smallest and largest iris radius searched, patch pixels.
+const GRID_RADII: (f32, f32) = (0.14 * PATCH_EYE_WIDTH, 0.30 * PATCH_EYE_WIDTH);
+
 /// One circle hypothesis in patch coordinates with its score.
 #[derive(Clone, Copy, Debug)]
 struct Circle {
@@ -476,16 +507,10 @@ pub fn locate_iris_near(
     // The score of a circle: the mean radial step from dark inside to bright outside over the visible
     // part of the circle (weights: the soft mask; eyelids hide the top and bottom of the iris) plus
     // the darkness of the disc, both in units of the eye region's contrast.
-    const N_EDGE: usize = 32;
-    let angles: Vec<(f32, f32)> = (0..N_EDGE)
-        .map(|i| {
-            let a = i as f32 * std::f32::consts::TAU / N_EDGE as f32;
-            (a.cos(), a.sin())
-        })
-        .collect();
+    let (angles, rings) = score_tables();
     let score = |cu: f32, cv: f32, r: f32| -> f32 {
         let (mut step, mut ws) = (0.0, 0.0);
-        for &(c, s) in &angles {
+        for &(c, s) in angles.iter() {
             let (a, ma) = patch.at(cu + (r - 1.5) * c, cv + (r - 1.5) * s);
             let (b, mb) = patch.at(cu + (r + 1.5) * c, cv + (r + 1.5) * s);
             let w = ma * mb;
@@ -508,21 +533,14 @@ pub fn locate_iris_near(
     };
 
     // Exhaustive search: every patch pixel inside the lid polygon (1 px margin), every radius.
-    let (r_min, r_max) = (0.14 * PATCH_EYE_WIDTH, 0.30 * PATCH_EYE_WIDTH);
+    let (r_min, r_max) = GRID_RADII;
     let (u_lo, u_hi) =
         poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
     let (v_lo, v_hi) =
         poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
     // The grid's circles all sample at the same sub-pixel offsets from integer centres, so each
-    // radius's bilinear taps are computed once (`RingTaps`); circles whose taps would leave the patch
-    // fall back to `score`. Same function, about 3× faster.
-    let mut radii = vec![];
-    let mut r = r_min;
-    while r <= r_max + 1e-3 {
-        radii.push(r);
-        r += 1.0;
-    }
-    let taps: Vec<RingTaps> = radii.iter().map(|&r| RingTaps::new(r, &angles)).collect();
+    // radius's bilinear taps are computed once (`score_tables`); circles whose taps would leave the
+    // patch fall back to `score`. Same function, about 3× faster.
     let grid = |window: Option<[f32; 2]>, step: usize| -> Vec<Circle> {
         let (mut ul, mut uh, mut vl, mut vh) = (u_lo.floor(), u_hi.ceil(), v_lo.floor(), v_hi.ceil());
         if let Some([pu, pv]) = window {
@@ -543,7 +561,8 @@ pub fn locate_iris_near(
                 if signed_distance(&poly, uf, vf) < -1.0 {
                     continue;
                 }
-                for (&r, t) in radii.iter().zip(&taps) {
+                for (r, t) in rings {
+                    let r = *r;
                     let sc = t.score(&patch, u, v, contrast, thr).unwrap_or_else(|| score(uf, vf, r));
                     out.push(Circle { score: sc, u: uf, v: vf, r });
                 }
@@ -606,7 +625,7 @@ pub fn locate_iris_near(
     // of a closed eye is dark along the lid, with no bright sclera beside it).
     let side = |sign: f32| -> f32 {
         let (mut st, mut w) = (0.0, 0.0);
-        for &(c, s) in &angles {
+        for &(c, s) in angles.iter() {
             if c * sign < 0.7 {
                 continue;
             }
