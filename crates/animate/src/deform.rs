@@ -94,6 +94,19 @@ const BROW_FOLD_RADIUS: f32 = 0.2;
 /// How much shorter a brow raise/lower zone reaches straight down (towards the eye) than sideways.
 const BROW_BAND_BELOW: f32 = 0.45;
 
+/// Zones that move the skin the same way and share it where they overlap (see `build`): the
+/// vertical lip motions (upper lip 4/8/9, lower lip 5/10/11, corners 12/13, with their outer
+/// copies 51–60) with the cheek lifts 41/42; the corner stretches 6/7/53/54; the brow raises 31–36 with the upper eyelids 19/20.
+const SHARED_ZONES: [&[u8]; 3] = [
+    &[4, 8, 9, 51, 55, 56, 5, 10, 11, 52, 57, 58, 12, 13, 59, 60, 41, 42],
+    &[6, 7, 53, 54],
+    &[31, 32, 33, 34, 35, 36, 19, 20],
+];
+
+/// Softening of the inverse-distance shares of [`SHARED_ZONES`], in MW0: the share weight is
+/// `1 / (d² + (SHARE_SOFTENING · MW0)²)`.
+const SHARE_SOFTENING: f32 = 0.02;
+
 /// Raised cosine falloff on `t = d / R`.
 #[inline]
 fn raised_cosine(t: f32) -> f32 {
@@ -350,39 +363,13 @@ impl FapEngine {
         let to_field = |w: &[f32], motion: [f32; 3]| -> SparseField {
             let mut s = SparseField::default();
             for (v, &wv) in w.iter().enumerate() {
-                if wv > 1e-6 {
+                if wv.abs() > 1e-6 {
                     s.indices.push(v as u32);
                     s.displacements.push([motion[0] * wv, motion[1] * wv, motion[2] * wv]);
                 }
             }
             s
         };
-        for (inner, outer) in &lip_pairs {
-            let (Some(wi), Some(wo)) =
-                (zone(inner.point, inner.radius, inner.mask), zone(outer.point, outer.radius, outer.mask))
-            else {
-                continue;
-            };
-            let di = dist(inner.point);
-            let dout = dist(outer.point);
-            let mut a = vec![0.0; n];
-            let mut b = vec![0.0; n];
-            for v in 0..n {
-                let w = wi[v].max(wo[v]);
-                let s = if di[v] + dout[v] > 0.0 { dout[v] / (di[v] + dout[v]) } else { 0.5 };
-                a[v] = w * s;
-                b[v] = w * (1.0 - s);
-            }
-            for (spec, w) in [(inner, &mut a), (outer, &mut b)] {
-                let pw = point_weight(spec.point, w);
-                if pw > 1e-6 {
-                    w.iter_mut().for_each(|x| *x /= pw);
-                }
-                if let Some(m) = unit_motion(spec.fap) {
-                    basis[spec.fap as usize] = Some(to_field(w, m));
-                }
-            }
-        }
         // a brow's raise/lower zone is a band along the brow: full radius sideways and upwards,
         // BROW_BAND_BELOW shorter straight down, so a lowered brow closes on the upper lid (and
         // folds it, see `fold`) instead of carrying the lid along
@@ -399,19 +386,80 @@ impl FapEngine {
             }
             Some(w)
         };
-        for spec in &singles {
+        // every translational zone, before the zones of one motion share the skin
+        let mut zones: BTreeMap<u8, (FeaturePoint, Vec<f32>)> = BTreeMap::new();
+        for spec in lip_pairs.iter().flat_map(|(i, o)| [i, o]).chain(singles.iter()) {
             let w = if (31..=36).contains(&spec.fap) {
                 brow_band(spec.point, spec.radius, spec.mask)
             } else {
                 zone(spec.point, spec.radius, spec.mask)
             };
-            let Some(mut w) = w else { continue };
-            let pw = point_weight(spec.point, &w);
+            if let Some(w) = w {
+                zones.insert(spec.fap, (spec.point, w));
+            }
+        }
+        // zones of the same motion share the skin ([`SHARED_ZONES`]): where several reach a
+        // vertex, each gets its share `w_i φ_i / Σ w_k φ_k` (φ = inverse squared geodesic distance
+        // to the zone's point) of the largest of them, so a FAP hardly moves its neighbours'
+        // points and equal values move the skin once, not once per overlapping zone
+        let soft = (SHARE_SOFTENING * mw0).powi(2);
+        // the lip group's interpolating zones, kept to make the jaw carry exact at the lip points
+        let mut lip_interpolants: Vec<(FeaturePoint, Vec<f32>)> = Vec::new();
+        for (g, group) in SHARED_ZONES.iter().enumerate() {
+            let members: Vec<(u8, FeaturePoint)> =
+                group.iter().filter_map(|f| zones.get(f).map(|(p, _)| (*f, *p))).collect();
+            if members.len() < 2 {
+                continue;
+            }
+            let mut shared: Vec<Vec<f32>> = vec![vec![0.0; n]; members.len()];
+            for v in 0..n {
+                let (mut total, mut envelope) = (0.0f32, 0.0f32);
+                for (fap, point) in &members {
+                    let w = zones[fap].1[v];
+                    if w > 0.0 {
+                        total += w / (dist(*point)[v].powi(2) + soft);
+                        envelope = envelope.max(w);
+                    }
+                }
+                if total <= 0.0 {
+                    continue;
+                }
+                for (k, (fap, point)) in members.iter().enumerate() {
+                    let w = zones[fap].1[v];
+                    shared[k][v] = envelope * w / (dist(*point)[v].powi(2) + soft) / total;
+                }
+            }
+            // then make them interpolate: combine the shared zones so that each is exactly 1 at
+            // its own point and 0 at the other members' points (G = F · M⁻¹ with M_ij = zone j at
+            // point i), so a whole frame moves every member's point by its own FAP alone
+            let k = members.len();
+            let m = nalgebra::DMatrix::<f64>::from_fn(k, k, |i, j| point_weight(members[i].1, &shared[j]) as f64);
+            let exact = m.clone().try_inverse().filter(|inv| inv.iter().all(|x| x.is_finite()));
+            let interpolating = exact.is_some();
+            let combined: Vec<Vec<f32>> = match exact {
+                Some(inv) => (0..k)
+                    .map(|j| {
+                        (0..n)
+                            .map(|v| (0..k).map(|i| shared[i][v] as f64 * inv[(i, j)]).sum::<f64>() as f32)
+                            .collect()
+                    })
+                    .collect(),
+                None => shared,
+            };
+            if g == 0 && interpolating {
+                lip_interpolants = members.iter().map(|m| m.1).zip(combined.iter().cloned()).collect();
+            }
+            for ((fap, _), w) in members.iter().zip(combined) {
+                zones.get_mut(fap).expect("member").1 = w;
+            }
+        }
+        for (fap, (point, mut w)) in zones {
+            let pw = point_weight(point, &w);
             if pw > 1e-6 {
                 w.iter_mut().for_each(|x| *x /= pw);
             }
-            if let Some(m) = unit_motion(spec.fap) {
-                basis[spec.fap as usize] = Some(to_field(&w, m));
+            if let Some(m) = unit_motion(fap) {
+                basis[fap as usize] = Some(to_field(&w, m));
             }
         }
 
@@ -472,9 +520,12 @@ impl FapEngine {
         for (v, &w) in jaw_w.iter().enumerate() {
             if w > 1e-6 {
                 let rel = sub(mesh.positions[v], pivot);
+                // down by the jaw weight alone (the lower lip rides on the jaw as far as the chin
+                // goes, [`fba::fap::jaw_carry`]; a rigid rotation would drop the protruding lip
+                // further than the chin), back by the rotation's swing
                 let d = cross(axis, rel);
                 open.indices.push(v as u32);
-                open.displacements.push([d[0] * phi * w, d[1] * phi * w, d[2] * phi * w]);
+                open.displacements.push([0.0, -phi * lever * w, d[2] * phi * w]);
             }
         }
         // exactness at 2.1: rescale so its y motion is −MNS per unit
@@ -493,6 +544,36 @@ impl FapEngine {
         if chin_dy < -1e-12 {
             let s = -fapu.mns / chin_dy;
             open.displacements.iter_mut().for_each(|d| *d = [d[0] * s, d[1] * s, d[2] * s]);
+        }
+        // the lip points carry exactly their share of the chin's drop ([`fba::fap::jaw_carry`]):
+        // the residual at each lip point is spread by the lip group's interpolating zones
+        if !lip_interpolants.is_empty() {
+            let mut dense = vec![[0.0f32; 3]; mesh.positions.len()];
+            for (i, d) in open.indices.iter().zip(&open.displacements) {
+                dense[*i as usize] = *d;
+            }
+            let residual: Vec<f32> = lip_interpolants
+                .iter()
+                .map(|(p, _)| {
+                    let at: f32 = model.binding.points[p]
+                        .weights(mesh)
+                        .iter()
+                        .filter(|(v, _)| (*v as usize) < n)
+                        .map(|(v, b)| b * dense[*v as usize][1])
+                        .sum();
+                    -fapu.mns * fba::fap::jaw_carry(*p) - at
+                })
+                .collect();
+            for v in 0..n {
+                dense[v][1] += lip_interpolants.iter().zip(&residual).map(|((_, w), r)| w[v] * r).sum::<f32>();
+            }
+            open = SparseField::default();
+            for (v, d) in dense.iter().enumerate() {
+                if d.iter().any(|x| x.abs() > 1e-9) {
+                    open.indices.push(v as u32);
+                    open.displacements.push(*d);
+                }
+            }
         }
         basis[3] = Some(open);
         for fap in [14u8, 15] {

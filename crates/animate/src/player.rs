@@ -39,6 +39,51 @@ pub fn held_frames(seq: &FapSequence) -> Vec<FapFrame> {
         .collect()
 }
 
+/// FAPs that speech drives (jaw, vertical and horizontal lip motion, lip protrusion): left out of
+/// the expression strength of [`expression_peak`]. The inner-lip numbers stand for their outer
+/// copies (51–60), which a stream sends with the same values.
+const SPEECH_FAPS: [u8; 13] = [3, 4, 5, 6, 7, 8, 9, 10, 11, 14, 15, 16, 17];
+
+/// The frame of a stream that shows its expression best, for stills: the expression at its
+/// height, the mouth as closed as the speech allows, the eyes open.
+///
+/// Expression FAPs are the low-level ones that are neither speech ([`SPEECH_FAPS`] and their outer
+/// copies 51–58) nor rotations (eyeballs 23–26, head 48–50). Among the frames whose upper eyelids
+/// are less than half closed (FAP 19 ≤ 512 IRISD, not a blink), a frame's expression strength is
+/// the mean over the stream's expression FAPs of `min(|value| / q, 1)`, where `q` is the FAP's 80th
+/// percentile of `|value|` over those frames (so an expression held on a plateau scores 1 there
+/// and a FAP that only flickers with speech cannot outweigh it). Frames within 5 % of the best
+/// strength are the plateau; of those, the one with the smallest lip gap
+/// `|open_jaw − lower_t_midlip − raise_b_midlip|` (MNS: the lower lip rides on the jaw,
+/// [`fba::fap::jaw_carry`]) wins, the earliest on ties. `None` for an empty stream.
+pub fn expression_peak(seq: &FapSequence) -> Option<usize> {
+    let frames = held_frames(seq);
+    let v = |f: &FapFrame, n: u8| f.get(n).filter(|x| x.is_finite()).unwrap_or(0.0);
+    let eligible: Vec<usize> = (0..frames.len()).filter(|&k| v(&frames[k], 19) <= 512.0).collect();
+    let candidates = if eligible.is_empty() { (0..frames.len()).collect() } else { eligible };
+    let expression: Vec<(u8, f32)> = (3..=60u8)
+        .filter(|n| !SPEECH_FAPS.contains(n) && !matches!(n, 23..=26 | 48..=58))
+        .filter_map(|n| {
+            let mut a: Vec<f32> = candidates.iter().map(|&k| v(&frames[k], n).abs()).collect();
+            a.sort_by(f32::total_cmp);
+            let q = a.get((a.len().saturating_sub(1)) * 4 / 5).copied().unwrap_or(0.0);
+            (q > 0.0).then_some((n, q))
+        })
+        .collect();
+    let strength = |f: &FapFrame| -> f32 {
+        if expression.is_empty() {
+            return 0.0;
+        }
+        expression.iter().map(|&(n, q)| (v(f, n).abs() / q).min(1.0)).sum::<f32>() / expression.len() as f32
+    };
+    let best = candidates.iter().map(|&k| strength(&frames[k])).fold(f32::NEG_INFINITY, f32::max);
+    let gap = |f: &FapFrame| (v(f, 3) - v(f, 4) - v(f, 5)).abs();
+    candidates
+        .into_iter()
+        .filter(|&k| strength(&frames[k]) >= 0.95 * best)
+        .min_by(|&a, &b| gap(&frames[a]).total_cmp(&gap(&frames[b])).then(a.cmp(&b)))
+}
+
 /// A frontal camera framing the model's face.
 pub fn face_camera(model: &FaceModel, aspect: f32) -> Camera {
     let (lo, hi) = model.face_bounds();

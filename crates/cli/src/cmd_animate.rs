@@ -47,6 +47,10 @@ pub struct AnimateArgs {
     /// Also write every frame as PNG into this folder.
     #[arg(long)]
     pub stills: Option<PathBuf>,
+    /// Also write the stream's expression peak (`animate::player::expression_peak`: the expression
+    /// at its height, the mouth as closed as the speech allows, eyes open) as one PNG.
+    #[arg(long)]
+    pub peak_still: Option<PathBuf>,
     /// Also write ARKit-52 blendshape weights (Live Link Face CSV layout), fitted on the ARKit mesh.
     #[arg(long)]
     pub arkit_csv: Option<PathBuf>,
@@ -65,8 +69,15 @@ pub struct AnimateArgs {
 }
 
 pub fn run(args: &AnimateArgs) -> anyhow::Result<()> {
-    if args.output.is_none() && args.glb.is_none() && args.stills.is_none() && args.arkit_csv.is_none() {
-        return Err(user("nothing to write: give -o VIDEO, --glb FILE, --stills DIR or --arkit-csv FILE"));
+    if args.output.is_none()
+        && args.glb.is_none()
+        && args.stills.is_none()
+        && args.arkit_csv.is_none()
+        && args.peak_still.is_none()
+    {
+        return Err(user(
+            "nothing to write: give -o VIDEO, --glb FILE, --stills DIR, --peak-still PNG or --arkit-csv FILE",
+        ));
     }
     if args.size < 16 || args.size > 4096 || !args.size.is_multiple_of(2) {
         return Err(user(format!("--size {} must be an even number in 16..=4096", args.size)));
@@ -118,6 +129,19 @@ pub fn run(args: &AnimateArgs) -> anyhow::Result<()> {
         summary["warnings"] = serde_json::json!(report.warnings.len());
         if let Some(p) = &args.output {
             summary["video"] = serde_json::json!(p);
+        }
+    }
+    if let Some(p) = &args.peak_still {
+        let k = player::expression_peak(&seq).unwrap_or(0);
+        let frame = &player::held_frames(&seq)[k];
+        let mut pos = vec![];
+        engine.deform(frame, &mut pos);
+        let camera = player::face_camera(&model, 1.0);
+        let still = animate::Renderer::new(opts).render(&model.mesh, &pos, &camera);
+        still.save_png(p)?;
+        summary["peak_still"] = serde_json::json!({"path": p, "frame": k});
+        if !args.json {
+            eprintln!("{}: expression peak at frame {k}", p.display());
         }
     }
     if let Some(p) = &args.glb {
