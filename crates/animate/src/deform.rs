@@ -88,6 +88,11 @@ pub struct FapEngine {
 /// on the james scan and 2.6 mm on the canonical face (`tests/xface_anger.rs`); the strain is
 /// averaged over BROW_FOLD_RADIUS so that a dense mesh does not fold sharper than a coarse one.
 const BROW_FOLD_DEPTH: f32 = 0.12;
+/// FAPs whose fields also carry the fold of the skin they compress, besides the brows: the corner
+/// raises (12/13, 59/60) and the cheek lifts (41/42) bunch the cheek up over the corner, which is
+/// what makes a smile read (the nasolabial bulge), and a lowered corner flattens it.
+const SMILE_FOLDS: [u8; 6] = [12, 13, 59, 60, 41, 42];
+
 /// Radius (in ES0) of the skin patch whose area change makes the fold at a vertex.
 const BROW_FOLD_RADIUS: f32 = 0.2;
 
@@ -471,7 +476,7 @@ impl FapEngine {
                 else {
                     continue;
                 };
-                if (31..=38).contains(&fap) {
+                if (31..=38).contains(&fap) || SMILE_FOLDS.contains(&(fap as u8)) {
                     if let Some(bp) = model.binding.points.get(&point) {
                         brows.push((field, bp.weights(mesh)));
                     }
