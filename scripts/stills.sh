@@ -14,7 +14,7 @@ trap 'rm -rf "$TMP"' EXIT
 for model in james canonical; do
   inputs=()
   for name in anger beg disgust fear happy-for hate joy pride; do
-    "$BIN" animate "$DATA/fap/xface/$name.fap" --model "$model" --size 256 \
+    "$BIN" animate "$DATA/fap/xface/$name.fap" --model "$model" --size 384 \
       --peak-still "$TMP/$model-$name.png" --data "$DATA"
     inputs+=(-i "$TMP/$model-$name.png")
   done

@@ -36,23 +36,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         dir.sort();
         for p in dir {
             let (seq, _) = fba::fapfile::read(&p, fba::ReadOptions { lenient: true })?;
-            // peak: frame with the largest summed |FAP| over the face (not head/eyes, not the
-            // eyelid closures), among the frames with open eyes (as scripts/stills.sh)
-            let score = |f: &fba::FapFrame| {
-                if f.get(19).unwrap_or(0.0) > 512.0 {
-                    return -1.0;
-                }
-                f.present()
-                    .filter(|(n, _)| !matches!(n, 19..=26 | 48..=50))
-                    .map(|(_, v)| v.abs())
-                    .sum::<f32>()
-            };
-            let (k, fr) = seq
-                .frames
-                .iter()
-                .enumerate()
-                .max_by(|a, b| score(a.1).total_cmp(&score(b.1)))
-                .ok_or("empty")?;
+            // the still frame of scripts/stills.sh: the expression at its height, the mouth as
+            // closed as the speech allows, the eyes open
+            let k = animate::player::expression_peak(&seq).ok_or("empty")?;
+            let fr = &animate::player::held_frames(&seq)[k];
             let mut fr = fr.clone();
             for n in [48u8, 49, 50] {
                 fr.set(n, 0.0);

@@ -12,19 +12,32 @@
 //! - a translational FAP moves its feature point by `direction × value × FAPU` exactly (the weights
 //!   are normalised at the bound point) and the surrounding vertices by `w = ½(1 + cos(π d / R))`
 //!   for `d < R`, with the radius `R` given per FAP in neutral-face distances (MW0, MNS0, ES0, eye width);
-//! - inner-lip (2.x) and outer-lip (8.x) FAPs of the same motion share one zone, split between them in
-//!   proportion to the distance to each point, so sending both with the same value (what a decoder
-//!   does when it copies inner to outer) moves the lip once, not twice;
+//! - zones of the **same motion share the skin** and **interpolate** at their points
+//!   ([`SHARED_ZONES`]: the vertical lip motions 4/5/8–13 with their outer copies 51–60 and the
+//!   cheek lifts 41/42; the corner stretches; the brow raises with the upper lids): where several
+//!   reach a vertex each gets an inverse-distance share of the largest, and the shared zones are
+//!   then combined (`G = F · M⁻¹`, `M_ij` = zone j at point i) so that each is exactly 1 at its
+//!   own point and 0 at the others'. A whole frame then moves every point of the group by its own
+//!   FAPs alone — the mouth corners 8.3/8.4 rise by exactly `raise_cornerlip × MNS` while the lips
+//!   around them open for speech — and equal values (a decoder copying inner to outer lip FAPs)
+//!   move the skin once, not once per overlapping zone. Summed independent zones, as Xface's
+//!   player adds them, overshot the Xface fear stream's lower lip by up to 22 mm on the james
+//!   scan (`tests/xface_names.rs`);
 //! - the eyebrow raise/lower zones (31–36) are bands along the brow, shorter towards the eye, and
 //!   every brow field (31–38) carries the **fold** of the skin it compresses or stretches
 //!   ([`fold`]): anger's inner brows coming down and together bunch the glabella up by a few
 //!   millimetres instead of sliding the skin flat (the Xface player, these streams' origin,
 //!   shows the same streams with its brow zones' gain of 1.8 on 31/32; we keep the standard's
-//!   displacement at the feature point and add the fold around it);
-//! - **open_jaw** (3) rotates the lower face (lower-lip side, fading out above the mouth corners and
-//!   behind the jaw angles, a quarter weight at the mouth corners) about a horizontal axis through the
-//!   nose base height and the depth of the jaw angles 2.13/2.14, linearised so that 2.1 moves down
-//!   by exactly value × MNS; thrust_jaw (14) and shift_jaw (15) translate the same region.
+//!   displacement at the feature point and add the fold around it); the corner raises (12/13,
+//!   59/60) and cheek lifts (41/42) carry the same fold ([`SMILE_FOLDS`]), so a smile bunches the
+//!   cheek over the corner;
+//! - **open_jaw** (3) moves the lower face (lower-lip side, fading out above the mouth corners and
+//!   behind the jaw angles, a quarter weight at the mouth corners) down by its weight and back by
+//!   the swing of a rotation about a horizontal axis through the nose base height and the depth of
+//!   the jaw angles 2.13/2.14, so that 2.1 moves down by exactly value × MNS and every lip point by
+//!   its [`fba::fap::jaw_carry`] share of that (the residual spread by the lip group's
+//!   interpolating zones; a rigid rotation drops the protruding lower lip further than the chin);
+//!   thrust_jaw (14) and shift_jaw (15) translate the same region.
 //! - optionally ([`FapEngine::exact_feature_points`]) every field is **pinned** at the feature points
 //!   a 68-landmark tracker sees ([`pin`]), so one FAP moves its own point and no other observed
 //!   point (beyond the jaw's share, [`fba::fap::jaw_carry`]): what `recon` extracts from a deformed
@@ -429,16 +442,17 @@ impl FapEngine {
                 if total <= 0.0 {
                     continue;
                 }
-                for (k, (fap, point)) in members.iter().enumerate() {
+                for (row, (fap, point)) in shared.iter_mut().zip(&members) {
                     let w = zones[fap].1[v];
-                    shared[k][v] = envelope * w / (dist(*point)[v].powi(2) + soft) / total;
+                    row[v] = envelope * w / (dist(*point)[v].powi(2) + soft) / total;
                 }
             }
             // then make them interpolate: combine the shared zones so that each is exactly 1 at
             // its own point and 0 at the other members' points (G = F · M⁻¹ with M_ij = zone j at
             // point i), so a whole frame moves every member's point by its own FAP alone
             let k = members.len();
-            let m = nalgebra::DMatrix::<f64>::from_fn(k, k, |i, j| point_weight(members[i].1, &shared[j]) as f64);
+            let m =
+                nalgebra::DMatrix::<f64>::from_fn(k, k, |i, j| point_weight(members[i].1, &shared[j]) as f64);
             let exact = m.clone().try_inverse().filter(|inv| inv.iter().all(|x| x.is_finite()));
             let interpolating = exact.is_some();
             let combined: Vec<Vec<f32>> = match exact {
@@ -570,7 +584,8 @@ impl FapEngine {
                 })
                 .collect();
             for v in 0..n {
-                dense[v][1] += lip_interpolants.iter().zip(&residual).map(|((_, w), r)| w[v] * r).sum::<f32>();
+                dense[v][1] +=
+                    lip_interpolants.iter().zip(&residual).map(|((_, w), r)| w[v] * r).sum::<f32>();
             }
             open = SparseField::default();
             for (v, d) in dense.iter().enumerate() {

@@ -45,7 +45,10 @@ fn stream(name: &str) -> (Vec<FapFrame>, usize) {
 }
 
 /// Worst |moved − the standard's motion| (mm) per (point, axis) over every frame of every stream.
-fn standard_motion_errors(model: &FaceModel, engine: &FapEngine) -> BTreeMap<(FeaturePoint, usize), (f32, String)> {
+fn standard_motion_errors(
+    model: &FaceModel,
+    engine: &FapEngine,
+) -> BTreeMap<(FeaturePoint, usize), (f32, String)> {
     let mm = 65.0 / (model.fapu.es * 1024.0);
     let at = |f, q: &[[f32; 3]]| model.binding.points[&f].position(&model.mesh, q);
     let neutral = &model.mesh.positions;
@@ -88,7 +91,12 @@ fn check_standard_motion(model: &FaceModel) {
     // the exact engine: every observed point, every axis its FAPs measure
     let worst = standard_motion_errors(model, &FapEngine::exact_feature_points(model));
     for ((p, axis), (err, at)) in worst.iter().filter(|((p, _), _)| p.group != 5 && *p != fp(2, 10)) {
-        assert!(*err < 0.02, "{name} exact engine: {}.{} axis {axis} off by {err:.3} mm ({at})", p.group, p.index);
+        assert!(
+            *err < 0.02,
+            "{name} exact engine: {}.{} axis {axis} off by {err:.3} mm ({at})",
+            p.group,
+            p.index
+        );
     }
     // the player's engine: the lip points in x and y
     let worst = standard_motion_errors(model, &FapEngine::new(model));
@@ -143,7 +151,8 @@ fn features(model: &FaceModel, engine: &FapEngine, frame: &FapFrame) -> Features
     let at = |f, q: &[[f32; 3]]| model.binding.points[&f].position(&model.mesh, q);
     let y = |f, q: &[[f32; 3]]| at(f, q)[1];
     let dy = |f| (y(f, &pos) - y(f, n0)) * mm;
-    let rel = |q: &[[f32; 3]]| 0.5 * (y(fp(8, 3), q) + y(fp(8, 4), q)) - 0.5 * (y(fp(8, 1), q) + y(fp(8, 2), q));
+    let rel =
+        |q: &[[f32; 3]]| 0.5 * (y(fp(8, 3), q) + y(fp(8, 4), q)) - 0.5 * (y(fp(8, 1), q) + y(fp(8, 2), q));
     let gap = |q: &[[f32; 3]]| y(fp(8, 1), q) - y(fp(8, 2), q);
     let width = |q: &[[f32; 3]]| at(fp(4, 1), q)[0] - at(fp(4, 2), q)[0];
     Features {
@@ -174,7 +183,13 @@ fn check_names(model: &FaceModel) {
             "anger" => frowns && f.inner_brows_down > 2.0 && f.upper_lids_up > 0.5 && f.mouth_open < 3.0,
             "hate" => frowns && f.mouth_open < 3.0,
             "beg" => f.inner_brows_down < -1.5 && f.inner_brows_closer > 1.0,
-            "fear" => f.corners_up < -3.0 && f.corner_lift < -2.0 && f.inner_brows_down < -1.5 && f.upper_lids_up > 1.0 && f.mouth_open > 5.0,
+            "fear" => {
+                f.corners_up < -3.0
+                    && f.corner_lift < -2.0
+                    && f.inner_brows_down < -1.5
+                    && f.upper_lids_up > 1.0
+                    && f.mouth_open > 5.0
+            }
             "disgust" => f.upper_lip_up > 1.5 && f.inner_brows_closer > 1.0 && f.mouth_open < 5.0,
             _ => unreachable!(),
         };
