@@ -142,6 +142,26 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_expression_peak_is_on_the_plateau_with_the_mouth_closed_and_the_eyes_open() {
+        let mut seq = FapSequence::new("t", 25.0);
+        // corners ramp up to 150 by frame 4 and stay; speech opens the mouth on every frame but
+        // 7; frame 6 is a blink
+        for k in 0..10usize {
+            let mut f = FapFrame::default();
+            f.set(12, (k as f32 * 40.0).min(150.0));
+            f.set(3, if k == 7 { 0.0 } else { 100.0 + 10.0 * k as f32 });
+            f.set(5, if k == 7 { 0.0 } else { -50.0 });
+            f.set(19, if k == 6 { 1024.0 } else { 0.0 });
+            seq.frames.push(f);
+        }
+        assert_eq!(expression_peak(&seq), Some(7));
+        // a blink on the closed-mouth frame: the next closest mouth on the plateau
+        seq.frames[7].set(19, 1024.0);
+        assert_eq!(expression_peak(&seq), Some(4));
+        assert_eq!(expression_peak(&FapSequence::new("empty", 25.0)), None);
+    }
+
+    #[test]
     fn hold_rule_keeps_unsent_values_and_a_gif_has_every_frame() {
         let mut seq = FapSequence::new("t", 10.0);
         let mut a = FapFrame::default();
