@@ -12,19 +12,32 @@
 //! - a translational FAP moves its feature point by `direction × value × FAPU` exactly (the weights
 //!   are normalised at the bound point) and the surrounding vertices by `w = ½(1 + cos(π d / R))`
 //!   for `d < R`, with the radius `R` given per FAP in neutral-face distances (MW0, MNS0, ES0, eye width);
-//! - inner-lip (2.x) and outer-lip (8.x) FAPs of the same motion share one zone, split between them in
-//!   proportion to the distance to each point, so sending both with the same value (what a decoder
-//!   does when it copies inner to outer) moves the lip once, not twice;
+//! - zones of the **same motion share the skin** and **interpolate** at their points
+//!   ([`SHARED_ZONES`]: the vertical lip motions 4/5/8–13 with their outer copies 51–60 and the
+//!   cheek lifts 41/42; the corner stretches; the brow raises with the upper lids): where several
+//!   reach a vertex each gets an inverse-distance share of the largest, and the shared zones are
+//!   then combined (`G = F · M⁻¹`, `M_ij` = zone j at point i) so that each is exactly 1 at its
+//!   own point and 0 at the others'. A whole frame then moves every point of the group by its own
+//!   FAPs alone — the mouth corners 8.3/8.4 rise by exactly `raise_cornerlip × MNS` while the lips
+//!   around them open for speech — and equal values (a decoder copying inner to outer lip FAPs)
+//!   move the skin once, not once per overlapping zone. Summed independent zones, as Xface's
+//!   player adds them, overshot the Xface fear stream's lower lip by up to 22 mm on the james
+//!   scan (`tests/xface_names.rs`);
 //! - the eyebrow raise/lower zones (31–36) are bands along the brow, shorter towards the eye, and
 //!   every brow field (31–38) carries the **fold** of the skin it compresses or stretches
 //!   ([`fold`]): anger's inner brows coming down and together bunch the glabella up by a few
 //!   millimetres instead of sliding the skin flat (the Xface player, these streams' origin,
 //!   shows the same streams with its brow zones' gain of 1.8 on 31/32; we keep the standard's
-//!   displacement at the feature point and add the fold around it);
-//! - **open_jaw** (3) rotates the lower face (lower-lip side, fading out above the mouth corners and
-//!   behind the jaw angles, a quarter weight at the mouth corners) about a horizontal axis through the
-//!   nose base height and the depth of the jaw angles 2.13/2.14, linearised so that 2.1 moves down
-//!   by exactly value × MNS; thrust_jaw (14) and shift_jaw (15) translate the same region.
+//!   displacement at the feature point and add the fold around it); the corner raises (12/13,
+//!   59/60) and cheek lifts (41/42) carry the same fold ([`SMILE_FOLDS`]), so a smile bunches the
+//!   cheek over the corner;
+//! - **open_jaw** (3) moves the lower face (lower-lip side, fading out above the mouth corners and
+//!   behind the jaw angles, a quarter weight at the mouth corners) down by its weight and back by
+//!   the swing of a rotation about a horizontal axis through the nose base height and the depth of
+//!   the jaw angles 2.13/2.14, so that 2.1 moves down by exactly value × MNS and every lip point by
+//!   its [`fba::fap::jaw_carry`] share of that (the residual spread by the lip group's
+//!   interpolating zones; a rigid rotation drops the protruding lower lip further than the chin);
+//!   thrust_jaw (14) and shift_jaw (15) translate the same region.
 //! - optionally ([`FapEngine::exact_feature_points`]) every field is **pinned** at the feature points
 //!   a 68-landmark tracker sees ([`pin`]), so one FAP moves its own point and no other observed
 //!   point (beyond the jaw's share, [`fba::fap::jaw_carry`]): what `recon` extracts from a deformed
@@ -88,11 +101,29 @@ pub struct FapEngine {
 /// on the james scan and 2.6 mm on the canonical face (`tests/xface_anger.rs`); the strain is
 /// averaged over BROW_FOLD_RADIUS so that a dense mesh does not fold sharper than a coarse one.
 const BROW_FOLD_DEPTH: f32 = 0.12;
+/// FAPs whose fields also carry the fold of the skin they compress, besides the brows: the corner
+/// raises (12/13, 59/60) and the cheek lifts (41/42) bunch the cheek up over the corner, which is
+/// what makes a smile read (the nasolabial bulge), and a lowered corner flattens it.
+const SMILE_FOLDS: [u8; 6] = [12, 13, 59, 60, 41, 42];
+
 /// Radius (in ES0) of the skin patch whose area change makes the fold at a vertex.
 const BROW_FOLD_RADIUS: f32 = 0.2;
 
 /// How much shorter a brow raise/lower zone reaches straight down (towards the eye) than sideways.
 const BROW_BAND_BELOW: f32 = 0.45;
+
+/// Zones that move the skin the same way and share it where they overlap (see `build`): the
+/// vertical lip motions (upper lip 4/8/9, lower lip 5/10/11, corners 12/13, with their outer
+/// copies 51–60) with the cheek lifts 41/42; the corner stretches 6/7/53/54; the brow raises 31–36 with the upper eyelids 19/20.
+const SHARED_ZONES: [&[u8]; 3] = [
+    &[4, 8, 9, 51, 55, 56, 5, 10, 11, 52, 57, 58, 12, 13, 59, 60, 41, 42],
+    &[6, 7, 53, 54],
+    &[31, 32, 33, 34, 35, 36, 19, 20],
+];
+
+/// Softening of the inverse-distance shares of [`SHARED_ZONES`], in MW0: the share weight is
+/// `1 / (d² + (SHARE_SOFTENING · MW0)²)`.
+const SHARE_SOFTENING: f32 = 0.02;
 
 /// Raised cosine falloff on `t = d / R`.
 #[inline]
@@ -350,39 +381,13 @@ impl FapEngine {
         let to_field = |w: &[f32], motion: [f32; 3]| -> SparseField {
             let mut s = SparseField::default();
             for (v, &wv) in w.iter().enumerate() {
-                if wv > 1e-6 {
+                if wv.abs() > 1e-6 {
                     s.indices.push(v as u32);
                     s.displacements.push([motion[0] * wv, motion[1] * wv, motion[2] * wv]);
                 }
             }
             s
         };
-        for (inner, outer) in &lip_pairs {
-            let (Some(wi), Some(wo)) =
-                (zone(inner.point, inner.radius, inner.mask), zone(outer.point, outer.radius, outer.mask))
-            else {
-                continue;
-            };
-            let di = dist(inner.point);
-            let dout = dist(outer.point);
-            let mut a = vec![0.0; n];
-            let mut b = vec![0.0; n];
-            for v in 0..n {
-                let w = wi[v].max(wo[v]);
-                let s = if di[v] + dout[v] > 0.0 { dout[v] / (di[v] + dout[v]) } else { 0.5 };
-                a[v] = w * s;
-                b[v] = w * (1.0 - s);
-            }
-            for (spec, w) in [(inner, &mut a), (outer, &mut b)] {
-                let pw = point_weight(spec.point, w);
-                if pw > 1e-6 {
-                    w.iter_mut().for_each(|x| *x /= pw);
-                }
-                if let Some(m) = unit_motion(spec.fap) {
-                    basis[spec.fap as usize] = Some(to_field(w, m));
-                }
-            }
-        }
         // a brow's raise/lower zone is a band along the brow: full radius sideways and upwards,
         // BROW_BAND_BELOW shorter straight down, so a lowered brow closes on the upper lid (and
         // folds it, see `fold`) instead of carrying the lid along
@@ -399,19 +404,81 @@ impl FapEngine {
             }
             Some(w)
         };
-        for spec in &singles {
+        // every translational zone, before the zones of one motion share the skin
+        let mut zones: BTreeMap<u8, (FeaturePoint, Vec<f32>)> = BTreeMap::new();
+        for spec in lip_pairs.iter().flat_map(|(i, o)| [i, o]).chain(singles.iter()) {
             let w = if (31..=36).contains(&spec.fap) {
                 brow_band(spec.point, spec.radius, spec.mask)
             } else {
                 zone(spec.point, spec.radius, spec.mask)
             };
-            let Some(mut w) = w else { continue };
-            let pw = point_weight(spec.point, &w);
+            if let Some(w) = w {
+                zones.insert(spec.fap, (spec.point, w));
+            }
+        }
+        // zones of the same motion share the skin ([`SHARED_ZONES`]): where several reach a
+        // vertex, each gets its share `w_i φ_i / Σ w_k φ_k` (φ = inverse squared geodesic distance
+        // to the zone's point) of the largest of them, so a FAP hardly moves its neighbours'
+        // points and equal values move the skin once, not once per overlapping zone
+        let soft = (SHARE_SOFTENING * mw0).powi(2);
+        // the lip group's interpolating zones, kept to make the jaw carry exact at the lip points
+        let mut lip_interpolants: Vec<(FeaturePoint, Vec<f32>)> = Vec::new();
+        for (g, group) in SHARED_ZONES.iter().enumerate() {
+            let members: Vec<(u8, FeaturePoint)> =
+                group.iter().filter_map(|f| zones.get(f).map(|(p, _)| (*f, *p))).collect();
+            if members.len() < 2 {
+                continue;
+            }
+            let mut shared: Vec<Vec<f32>> = vec![vec![0.0; n]; members.len()];
+            for v in 0..n {
+                let (mut total, mut envelope) = (0.0f32, 0.0f32);
+                for (fap, point) in &members {
+                    let w = zones[fap].1[v];
+                    if w > 0.0 {
+                        total += w / (dist(*point)[v].powi(2) + soft);
+                        envelope = envelope.max(w);
+                    }
+                }
+                if total <= 0.0 {
+                    continue;
+                }
+                for (row, (fap, point)) in shared.iter_mut().zip(&members) {
+                    let w = zones[fap].1[v];
+                    row[v] = envelope * w / (dist(*point)[v].powi(2) + soft) / total;
+                }
+            }
+            // then make them interpolate: combine the shared zones so that each is exactly 1 at
+            // its own point and 0 at the other members' points (G = F · M⁻¹ with M_ij = zone j at
+            // point i), so a whole frame moves every member's point by its own FAP alone
+            let k = members.len();
+            let m =
+                nalgebra::DMatrix::<f64>::from_fn(k, k, |i, j| point_weight(members[i].1, &shared[j]) as f64);
+            let exact = m.clone().try_inverse().filter(|inv| inv.iter().all(|x| x.is_finite()));
+            let interpolating = exact.is_some();
+            let combined: Vec<Vec<f32>> = match exact {
+                Some(inv) => (0..k)
+                    .map(|j| {
+                        (0..n)
+                            .map(|v| (0..k).map(|i| shared[i][v] as f64 * inv[(i, j)]).sum::<f64>() as f32)
+                            .collect()
+                    })
+                    .collect(),
+                None => shared,
+            };
+            if g == 0 && interpolating {
+                lip_interpolants = members.iter().map(|m| m.1).zip(combined.iter().cloned()).collect();
+            }
+            for ((fap, _), w) in members.iter().zip(combined) {
+                zones.get_mut(fap).expect("member").1 = w;
+            }
+        }
+        for (fap, (point, mut w)) in zones {
+            let pw = point_weight(point, &w);
             if pw > 1e-6 {
                 w.iter_mut().for_each(|x| *x /= pw);
             }
-            if let Some(m) = unit_motion(spec.fap) {
-                basis[spec.fap as usize] = Some(to_field(&w, m));
+            if let Some(m) = unit_motion(fap) {
+                basis[fap as usize] = Some(to_field(&w, m));
             }
         }
 
@@ -423,7 +490,7 @@ impl FapEngine {
                 else {
                     continue;
                 };
-                if (31..=38).contains(&fap) {
+                if (31..=38).contains(&fap) || SMILE_FOLDS.contains(&(fap as u8)) {
                     if let Some(bp) = model.binding.points.get(&point) {
                         brows.push((field, bp.weights(mesh)));
                     }
@@ -472,9 +539,12 @@ impl FapEngine {
         for (v, &w) in jaw_w.iter().enumerate() {
             if w > 1e-6 {
                 let rel = sub(mesh.positions[v], pivot);
+                // down by the jaw weight alone (the lower lip rides on the jaw as far as the chin
+                // goes, [`fba::fap::jaw_carry`]; a rigid rotation would drop the protruding lip
+                // further than the chin), back by the rotation's swing
                 let d = cross(axis, rel);
                 open.indices.push(v as u32);
-                open.displacements.push([d[0] * phi * w, d[1] * phi * w, d[2] * phi * w]);
+                open.displacements.push([0.0, -phi * lever * w, d[2] * phi * w]);
             }
         }
         // exactness at 2.1: rescale so its y motion is −MNS per unit
@@ -493,6 +563,37 @@ impl FapEngine {
         if chin_dy < -1e-12 {
             let s = -fapu.mns / chin_dy;
             open.displacements.iter_mut().for_each(|d| *d = [d[0] * s, d[1] * s, d[2] * s]);
+        }
+        // the lip points carry exactly their share of the chin's drop ([`fba::fap::jaw_carry`]):
+        // the residual at each lip point is spread by the lip group's interpolating zones
+        if !lip_interpolants.is_empty() {
+            let mut dense = vec![[0.0f32; 3]; mesh.positions.len()];
+            for (i, d) in open.indices.iter().zip(&open.displacements) {
+                dense[*i as usize] = *d;
+            }
+            let residual: Vec<f32> = lip_interpolants
+                .iter()
+                .map(|(p, _)| {
+                    let at: f32 = model.binding.points[p]
+                        .weights(mesh)
+                        .iter()
+                        .filter(|(v, _)| (*v as usize) < n)
+                        .map(|(v, b)| b * dense[*v as usize][1])
+                        .sum();
+                    -fapu.mns * fba::fap::jaw_carry(*p) - at
+                })
+                .collect();
+            for v in 0..n {
+                dense[v][1] +=
+                    lip_interpolants.iter().zip(&residual).map(|((_, w), r)| w[v] * r).sum::<f32>();
+            }
+            open = SparseField::default();
+            for (v, d) in dense.iter().enumerate() {
+                if d.iter().any(|x| x.abs() > 1e-9) {
+                    open.indices.push(v as u32);
+                    open.displacements.push(*d);
+                }
+            }
         }
         basis[3] = Some(open);
         for fap in [14u8, 15] {
