@@ -63,6 +63,11 @@ pub struct TrackArgs {
     /// Detect and fit every frame independently (no Kalman filter, no tracking).
     #[arg(long)]
     pub no_kalman: bool,
+    /// Output the causal (forward) Kalman filter's landmarks instead of the offline smoothed ones. On
+    /// a file the default is the fixed-interval RTS smoother over the whole track (uses future frames,
+    /// no lag; about half the forward filter's jitter); --stdin input is always forward-filtered.
+    #[arg(long)]
+    pub no_smooth: bool,
     /// Which face to follow when (re)detecting: 0 = the largest, 1 = the second largest, ...
     #[arg(long, default_value_t = 0)]
     pub face: usize,
@@ -128,12 +133,15 @@ fn open_input(a: &TrackArgs) -> anyhow::Result<(VideoReader, String)> {
 }
 
 pub fn new_tracker(kalman: bool, face: usize, irises: bool) -> anyhow::Result<Tracker> {
-    let config = TrackerConfig { kalman, face, irises, ..TrackerConfig::default() };
+    new_tracker_config(TrackerConfig { kalman, face, irises, ..TrackerConfig::default() })
+}
+
+fn new_tracker_config(config: TrackerConfig) -> anyhow::Result<Tracker> {
     Tracker::with_default_models(config).map_err(|e| user(format!("loading the tracker's models: {e}")))
 }
 
-fn new_tracker_with(kalman: bool, face: usize, irises: bool, method: TrackMethod) -> anyhow::Result<Tracker> {
-    let mut t = new_tracker(kalman, face, irises)?;
+fn new_tracker_with(config: TrackerConfig, method: TrackMethod) -> anyhow::Result<Tracker> {
+    let mut t = new_tracker_config(config)?;
     let asm = || AsmModel::default_model().map_err(|e| user(format!("loading the ASM model: {e}")));
     match method {
         TrackMethod::Ert => {}
@@ -168,7 +176,15 @@ pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
         }
     }
     let (mut reader, name) = open_input(a)?;
-    let mut tracker = new_tracker_with(!a.no_kalman, a.face, !a.no_irises, a.method)?;
+    let smooth = !a.no_kalman && !a.no_smooth && a.stdin.is_none();
+    let config = TrackerConfig {
+        kalman: !a.no_kalman,
+        face: a.face,
+        irises: !a.no_irises,
+        smooth,
+        ..TrackerConfig::default()
+    };
+    let mut tracker = new_tracker_with(config, a.method)?;
     let info = reader.info().clone();
     let mut writer = match &a.overlay {
         Some(p) => Some(VideoWriter::create(p, info.width, info.height, info.fps).map_err(user)?),
@@ -178,7 +194,8 @@ pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
     let track = tracker
         .track_video(&mut reader, |f, t| {
             bar.inc(1);
-            if let Some(w) = writer.as_mut() {
+            // smoothed landmarks exist only once the whole track is in: the overlay is drawn after
+            if let Some(w) = writer.as_mut().filter(|_| !smooth) {
                 let mut img = f.image.clone();
                 track::tracker::draw_overlay(&mut img, t);
                 w.write(&img).map_err(|e| e.to_string())?;
@@ -189,6 +206,16 @@ pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     for w in reader.warnings() {
         eprintln!("warning: {name}: {w}");
+    }
+    if let (Some(w), true) = (writer.as_mut(), smooth) {
+        let video = a.video.as_ref().context("smoothing needs a file")?;
+        let mut again = open(video)?;
+        for (f, t) in again.by_ref().zip(&track.frames) {
+            let f = f.map_err(|e| user(format!("{name}: frame {}: {e}", t.index)))?;
+            let mut img = f.image;
+            track::tracker::draw_overlay(&mut img, t);
+            w.write(&img).map_err(user)?;
+        }
     }
     let json = serde_json::to_string(&track).context("serialising the track")?;
     track::io::write_atomic(output, json.as_bytes()).map_err(user)?;
@@ -234,10 +261,19 @@ struct Report {
     width: u32,
     height: u32,
     decode_fps: f64,
+    /// The offline RTS-smoothed Kalman track (`track`'s default on a file).
     kalman: ModeReport,
+    /// The causal forward Kalman filter's output of the same run (`--no-smooth`, live input).
+    kalman_forward: ModeReport,
     per_frame: ModeReport,
-    /// Kalman jitter / per-frame jitter.
+    /// Smoothed Kalman jitter / per-frame jitter.
     jitter_ratio: Option<f64>,
+    /// Forward Kalman jitter / per-frame jitter.
+    forward_jitter_ratio: Option<f64>,
+    /// Mean distance of the smoothed and of the forward Kalman landmarks from the per-frame ones, in %
+    /// of the inter-ocular distance, over frames both have.
+    distance_from_per_frame_pct: Option<f64>,
+    forward_distance_from_per_frame_pct: Option<f64>,
     /// The same for the iris centres.
     iris_jitter_ratio: Option<f64>,
 }
@@ -270,21 +306,47 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
     }
     let decode_fps = n as f64 / t.elapsed().as_secs_f64().max(1e-9);
     let mut modes = Vec::new();
+    let mut tracks = Vec::new();
     for kalman in [true, false] {
-        let mut tracker = new_tracker_with(kalman, a.face, !a.no_irises, a.method)?;
+        let config = TrackerConfig {
+            kalman,
+            face: a.face,
+            irises: !a.no_irises,
+            smooth: kalman,
+            ..TrackerConfig::default()
+        };
+        let mut tracker = new_tracker_with(config, a.method)?;
         let mut reader = open(video)?;
         let t = Instant::now();
+        let mut forward = Vec::new();
         let track = tracker
-            .track_video(&mut reader, |_, _| Ok(()))
+            .track_video(&mut reader, |_, t| {
+                forward.push(t.clone());
+                Ok(())
+            })
             .map_err(|e| user(format!("{}: {e}", video.display())))?;
-        modes.push(mode_report(&track, &tracker.stats, t.elapsed().as_secs_f64()));
+        let secs = t.elapsed().as_secs_f64();
+        modes.push(mode_report(&track, &tracker.stats, secs));
+        if kalman {
+            let fwd =
+                Track { frames: forward, method: format!("{} (forward)", track.method), ..track.clone() };
+            modes.push(mode_report(&fwd, &tracker.stats, secs));
+            tracks.push(fwd);
+        }
+        tracks.push(track);
     }
-    let per_frame = modes.pop().context("two modes")?;
-    let kalman = modes.pop().context("two modes")?;
-    let jitter_ratio = match (kalman.jitter, per_frame.jitter) {
+    let per_frame = modes.pop().context("three modes")?;
+    let kalman_forward = modes.pop().context("three modes")?;
+    let kalman = modes.pop().context("three modes")?;
+    let ratio = |k: Option<Jitter>| match (k, per_frame.jitter) {
         (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
         _ => None,
     };
+    let jitter_ratio = ratio(kalman.jitter);
+    let forward_jitter_ratio = ratio(kalman_forward.jitter);
+    let distance_from_per_frame_pct = track::tracker::mean_distance_pct(&tracks[1].frames, &tracks[2].frames);
+    let forward_distance_from_per_frame_pct =
+        track::tracker::mean_distance_pct(&tracks[0].frames, &tracks[2].frames);
     let iris_jitter_ratio = match (kalman.iris_jitter, per_frame.iris_jitter) {
         (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
         _ => None,
@@ -295,8 +357,12 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         height: info.height,
         decode_fps,
         kalman,
+        kalman_forward,
         per_frame,
         jitter_ratio,
+        forward_jitter_ratio,
+        distance_from_per_frame_pct,
+        forward_distance_from_per_frame_pct,
         iris_jitter_ratio,
     };
     if a.json {
@@ -304,7 +370,7 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!("{} ({}x{}), decode {:.0} fps", r.video, r.width, r.height, r.decode_fps);
-    for m in [&r.kalman, &r.per_frame] {
+    for m in [&r.kalman, &r.kalman_forward, &r.per_frame] {
         let j = m
             .jitter
             .map_or("n/a".to_string(), |j| format!("{:.3}% IOD over {} triples", j.mean_pct, j.triples));
@@ -315,7 +381,13 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         );
     }
     if let Some(x) = r.jitter_ratio {
-        println!("  jitter kalman / per-frame = {x:.3}");
+        println!("  jitter kalman (smoothed) / per-frame = {x:.3}");
+    }
+    if let Some(x) = r.forward_jitter_ratio {
+        println!("  jitter kalman (forward) / per-frame = {x:.3}");
+    }
+    if let (Some(s), Some(f)) = (r.distance_from_per_frame_pct, r.forward_distance_from_per_frame_pct) {
+        println!("  distance from per-frame: smoothed {s:.2}% IOD, forward {f:.2}% IOD");
     }
     if let Some(x) = r.iris_jitter_ratio {
         println!("  iris jitter kalman / per-frame = {x:.3}");

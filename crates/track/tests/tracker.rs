@@ -199,8 +199,8 @@ fn config_from_env() -> TrackerConfig {
     scaled_config(&spec)
 }
 
-/// `adapt:qmul:rmul[:refine_shift]`: the default config with that adaptive gate, process and
-/// measurement noise multipliers (and refinement shift).
+/// `adapt:qmul:rmul[:refine_shift[:smooth_q]]`: the default config with that adaptive gate, process
+/// and measurement noise multipliers (and refinement shift, offline smoother's process-noise multiplier).
 fn scaled_config(spec: &str) -> TrackerConfig {
     let v: Vec<f64> = spec.split(':').map(|x| x.parse().unwrap()).collect();
     let d = TrackerConfig::default();
@@ -215,6 +215,7 @@ fn scaled_config(spec: &str) -> TrackerConfig {
         r_angle: d.r_angle * v[2],
         r_shape: d.r_shape * v[2],
         refine_shift: v.get(3).copied().unwrap_or(d.refine_shift),
+        smooth_q: v.get(4).copied().unwrap_or(d.smooth_q),
         ..d
     }
 }
@@ -247,16 +248,25 @@ fn moving_lfpw_faces_no_lag_and_steadier() {
         PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/landmarks/lfpw-train"));
     let items = track::detect::eval::annotated_images(&dir, Some(n)).unwrap();
     let (mut nk, mut np, mut jk, mut jp, mut count) = (0.0, 0.0, 0.0, 0.0, 0);
+    let (mut ns, mut js) = (0.0, 0.0);
     for item in &items {
         let img = image::open(&item.image).unwrap().to_rgb8();
         let video = moving_face(&img, &item.points, 90.0);
         let truth: Vec<_> = video.iter().map(|(_, t)| t.clone()).collect();
+        // The forward filter's output and the offline RTS smoothing of the same run.
         let run = |c: TrackerConfig| {
-            let mut t = Tracker::with_default_models(c).unwrap();
-            video.iter().enumerate().map(|(i, (f, _))| t.process(f, i, i as f64 / 25.0)).collect::<Vec<_>>()
+            let mut t = Tracker::with_default_models(TrackerConfig { smooth: true, ..c }).unwrap();
+            let fwd = video
+                .iter()
+                .enumerate()
+                .map(|(i, (f, _))| t.process(f, i, i as f64 / 25.0))
+                .collect::<Vec<_>>();
+            let smoothed = t.smooth(&fwd);
+            (fwd, smoothed)
         };
-        let (k, p) = (run(config_from_env()), run(TrackerConfig::per_frame()));
+        let ((k, sm), (p, _)) = (run(config_from_env()), run(TrackerConfig::per_frame()));
         let ((ek, fk), (ep, fp)) = (nme_pct(&k, &truth), nme_pct(&p, &truth));
+        let (es, _) = nme_pct(&sm, &truth);
         if std::env::var_os("MOVING_DEBUG").is_some() {
             for i in 0..video.len() {
                 let e = |f: &[TrackFrame]| nme_pct(&f[i..=i], &truth[i..=i]).0;
@@ -316,30 +326,42 @@ fn moving_lfpw_faces_no_lag_and_steadier() {
         }
         let (ejk, ejp) =
             (jitter(&error_frames(&k)).unwrap().mean_pct, jitter(&error_frames(&p)).unwrap().mean_pct);
+        let ejs = jitter(&error_frames(&sm)).unwrap().mean_pct;
         let jt = jitter(&true_frames).unwrap().mean_pct;
+        let jsm = jitter(&sm).unwrap().mean_pct;
         eprintln!(
-            "{}: NME kalman {ek:.2}% ({fk} frames) per-frame {ep:.2}% ({fp}); jitter kalman {:.3} per-frame {:.3} truth {jt:.3} (ratio {:.2}); error jitter kalman {ejk:.3} per-frame {ejp:.3}",
+            "{}: NME kalman {ek:.2}% smoothed {es:.2}% ({fk} frames) per-frame {ep:.2}% ({fp}); jitter kalman {:.3} smoothed {jsm:.3} per-frame {:.3} truth {jt:.3} (ratio {:.2}, smoothed {:.2}); error jitter kalman {ejk:.3} smoothed {ejs:.3} per-frame {ejp:.3}",
             item.image.file_name().unwrap().to_string_lossy(),
             a.mean_pct,
             b.mean_pct,
-            a.mean_pct / b.mean_pct
+            a.mean_pct / b.mean_pct,
+            jsm / b.mean_pct
         );
         assert_eq!(fk, video.len(), "the Kalman track holds every frame");
         nk += ek;
         np += ep;
         jk += ejk;
         jp += ejp;
+        ns += es;
+        js += ejs;
         count += 1;
     }
     let c = count as f64;
     eprintln!(
-        "{count} faces: NME kalman {:.2}% per-frame {:.2}%; error jitter kalman {:.3} per-frame {:.3} (ratio {:.2})",
+        "{count} faces: NME kalman {:.2}% smoothed {:.2}% per-frame {:.2}%; error jitter kalman {:.3} smoothed {:.3} per-frame {:.3} (ratio {:.2}, smoothed {:.2})",
         nk / c,
+        ns / c,
         np / c,
         jk / c,
+        js / c,
         jp / c,
-        jk / jp
+        jk / jp,
+        js / jp
     );
+    // The smoother sees the future frames too: on this known motion it must be at least as accurate
+    // as the forward filter, and its error steadier.
+    assert!(ns <= nk + 0.02 * c, "smoothed NME {:.2}% vs forward {:.2}%", ns / c, nk / c);
+    assert!(js < 1.5 * jp, "smoothed error jitter {js} vs per-frame {jp}");
     assert!(count >= 1 && count + 1 >= n, "{count} of {n} faces tracked");
     // Measured (4 faces): NME 2.30% vs 1.88% — the lag on this fast motion costs 0.4% of the IOD.
     assert!(nk / c <= np / c + 0.75, "Kalman NME {:.2}% vs per-frame {:.2}%", nk / c, np / c);
@@ -445,4 +467,96 @@ fn irises_are_stable_under_one_pixel_landmark_noise_on_real_frames() {
     let steady = worst.iter().filter(|&&m| m < 0.75).count();
     assert!(steady >= 5, "eyes under 0.75 px: {steady} of 6 ({worst:?})");
     assert!(worst.iter().all(|&m| m < 5.0), "{worst:?}");
+}
+
+/// The jitter table of the issue on every clip: per-frame detection + ERT, the forward Kalman filter
+/// and the offline RTS smoother (`SMOOTH_Q` = comma-separated process-noise multipliers of the offline
+/// pass, default `1`), each with its distance from per-frame ERT, and the split of each track's jitter
+/// into its rigid part (the similarity pose moving the track's mean shape) and its non-rigid part (the
+/// shape coefficients at a fixed pose). Irises off (they do not feed back into the landmarks).
+#[test]
+#[ignore = "all clips, minutes; run with --release --ignored --nocapture"]
+fn smoother_jitter_table() {
+    let mut clips = vec!["carphone.mp4".to_string()];
+    let names =
+        std::env::var("SMOOTH_CLIPS").unwrap_or_else(|_| "d0,d3,d10,d11,d12,d13,d14,d18,d19,d20".into());
+    for d in names.split(',').filter(|d| !d.is_empty()) {
+        clips.push(format!("liveportrait/{d}.mp4"));
+    }
+    if std::env::var("SMOOTH_CLIPS").is_ok_and(|v| !v.contains("carphone")) {
+        clips.remove(0);
+    }
+    let qs: Vec<f64> = std::env::var("SMOOTH_Q")
+        .unwrap_or_else(|_| "1".into())
+        .split(',')
+        .map(|q| q.parse().unwrap())
+        .collect();
+    println!("| clip | per-frame jitter (rigid / shape) | forward ratio | dist | smoothed (q×) ratio | dist | rigid / shape jitter of smoothed |");
+    println!("|---|---|---|---|---|---|---|");
+    for clip in &clips {
+        let frames: Vec<_> = VideoReader::open(video(clip)).unwrap().map(|f| f.unwrap()).collect();
+        let (base, _) = track_frames(&frames, TrackerConfig { irises: false, ..TrackerConfig::per_frame() });
+        let mut t = Tracker::with_default_models(TrackerConfig { irises: false, ..TrackerConfig::offline() })
+            .unwrap();
+        let fwd: Vec<_> = frames.iter().map(|f| t.process(&f.image, f.index, f.time_s)).collect();
+        let jb = jitter(&base).unwrap().mean_pct;
+        let (br, bs) = rigid_and_shape_jitter(t.pca(), &base);
+        let jf = jitter(&fwd).unwrap().mean_pct;
+        let (df, _) = distance_pct(&fwd, &base);
+        let mut cells = Vec::new();
+        let (fr, fs) = rigid_and_shape_jitter(t.pca(), &fwd);
+        for across in [false, true] {
+            for &q in &qs {
+                t.config.smooth_q = q;
+                t.config.smooth_across_restarts = across;
+                let sm = t.smooth(&fwd);
+                let js = jitter(&sm).unwrap().mean_pct;
+                let (ds, _) = distance_pct(&sm, &base);
+                let (sr, ss) = rigid_and_shape_jitter(t.pca(), &sm);
+                cells.push(format!(
+                    "{q}{}: {:.3} | {ds:.2}% | {sr:.3} / {ss:.3}",
+                    if across { "x" } else { "" },
+                    js / jb
+                ));
+            }
+        }
+        println!(
+            "| {clip} | {jb:.3} ({br:.3} / {bs:.3}) | {:.3} ({fr:.3} / {fs:.3}) | {df:.2}% | {} | losses {} reinits {} |",
+            jf / jb,
+            cells.join(" ; "),
+            t.stats.losses,
+            t.stats.reinits
+        );
+    }
+}
+
+/// Jitter of the rigid and of the non-rigid part of a track: each frame's landmarks projected on the
+/// shape model (pose `T_t`, coefficients `b_t`); rigid = `T_t` applied to the mean of the `b_t`,
+/// non-rigid = the `b_t` at one fixed pose (the median scale, no rotation).
+fn rigid_and_shape_jitter(pca: &track::tracker::ShapePca, frames: &[TrackFrame]) -> (f64, f64) {
+    let proj: Vec<_> = frames.iter().map(|f| f.landmarks.as_ref().and_then(|l| pca.project(l))).collect();
+    let got: Vec<_> = proj.iter().flatten().collect();
+    let m = pca.n_modes();
+    let mut b_mean = vec![0.0; m];
+    for p in &got {
+        for (a, b) in b_mean.iter_mut().zip(&p.b) {
+            *a += b / got.len() as f64;
+        }
+    }
+    let mut scales: Vec<f64> = got.iter().map(|p| p.pose.scale()).collect();
+    scales.sort_by(f64::total_cmp);
+    let s = scales[scales.len() / 2];
+    let fixed = track::shape::Similarity2 { a: s, b: 0.0, tx: 0.0, ty: 0.0 };
+    let with = |f: &TrackFrame, l: Option<Vec<[f32; 2]>>| TrackFrame { landmarks: l, ..f.clone() };
+    let rigid: Vec<_> = frames
+        .iter()
+        .zip(&proj)
+        .map(|(f, p)| with(f, p.as_ref().map(|p| pca.reconstruct(&p.pose, &b_mean))))
+        .collect();
+    let shape: Vec<_> = frames
+        .iter()
+        .zip(&proj)
+        .map(|(f, p)| with(f, p.as_ref().map(|p| pca.reconstruct(&fixed, &p.b))))
+        .collect();
+    (jitter(&rigid).map_or(f64::NAN, |j| j.mean_pct), jitter(&shape).map_or(f64::NAN, |j| j.mean_pct))
 }

@@ -5,6 +5,10 @@
 //! so the full filter with diagonal process and measurement noise factorises into these 2×2 filters
 //! exactly. Process noise is the discrete white-acceleration model: per frame
 //! `Q = q² [[1/4, 1/2], [1/2, 1]]`; the measurement is the coordinate itself with variance `r²`.
+//!
+//! [`rts_smooth`] is the fixed-interval Rauch–Tung–Striebel smoother (Rauch, Tung & Striebel 1965) for
+//! the same model: a backward pass over the forward filter's priors and posteriors, which gives each
+//! frame the estimate conditioned on the whole sequence (past and future), with no lag.
 
 /// One coordinate's filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -56,6 +60,15 @@ impl CvFilter {
         k
     }
 
+    /// The same filter with its covariance multiplied by `k` (the prior [`CvFilter::update_adaptive`]
+    /// actually used after inflating it by `k`).
+    pub fn inflated(mut self, k: f64) -> Self {
+        self.pxx *= k;
+        self.pxv *= k;
+        self.pvv *= k;
+        self
+    }
+
     /// Incorporates a measurement `z` with variance `r2`.
     pub fn update(&mut self, z: f64, r2: f64) {
         let (nu, s) = self.innovation(z, r2);
@@ -69,9 +82,101 @@ impl CvFilter {
     }
 }
 
+/// One frame of a coordinate's forward pass: the prior the update used (after any inflation) and the
+/// posterior.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterStep {
+    pub prior: CvFilter,
+    pub post: CvFilter,
+}
+
+/// Fixed-interval RTS smoothing of one coordinate's forward pass over consecutive frames (the first
+/// step's prior is not used): the smoothed (x, v, covariance) of every frame. With `F = [[1, 1], [0, 1]]`,
+/// `C_k = P_k|k Fᵀ P_k+1|k⁻¹`, `x_k|N = x_k|k + C_k (x_k+1|N − x_k+1|k)`,
+/// `P_k|N = P_k|k + C_k (P_k+1|N − P_k+1|k) C_kᵀ`.
+pub fn rts_smooth(steps: &[FilterStep]) -> Vec<CvFilter> {
+    let Some(last) = steps.last() else {
+        return Vec::new();
+    };
+    let mut out = vec![last.post; steps.len()];
+    for k in (0..steps.len() - 1).rev() {
+        let p = steps[k].post;
+        let q = steps[k + 1].prior;
+        let s = out[k + 1];
+        // P Fᵀ = [[pxx + pxv, pxv], [pxv + pvv, pvv]]; the prior's inverse by its adjugate.
+        let det = q.pxx * q.pvv - q.pxv * q.pxv;
+        if !(det.is_finite() && det > 0.0) {
+            out[k] = p;
+            continue;
+        }
+        let (a, b, c, d) = (p.pxx + p.pxv, p.pxv, p.pxv + p.pvv, p.pvv);
+        let (i00, i01, i11) = (q.pvv / det, -q.pxv / det, q.pxx / det);
+        let c00 = a * i00 + b * i01;
+        let c01 = a * i01 + b * i11;
+        let c10 = c * i00 + d * i01;
+        let c11 = c * i01 + d * i11;
+        let (dx, dv) = (s.x - q.x, s.v - q.v);
+        let (e00, e01, e11) = (s.pxx - q.pxx, s.pxv - q.pxv, s.pvv - q.pvv);
+        // C E Cᵀ with E symmetric.
+        let m00 = c00 * e00 + c01 * e01;
+        let m01 = c00 * e01 + c01 * e11;
+        let m10 = c10 * e00 + c11 * e01;
+        let m11 = c10 * e01 + c11 * e11;
+        out[k] = CvFilter {
+            x: p.x + c00 * dx + c01 * dv,
+            v: p.v + c10 * dx + c11 * dv,
+            pxx: p.pxx + m00 * c00 + m01 * c01,
+            pxv: p.pxv + m00 * c10 + m01 * c11,
+            pvv: p.pvv + m10 * c10 + m11 * c11,
+        };
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Forward pass of `zs` with noise `q`, `r`, adaptive gate `gate`; the steps for [`rts_smooth`].
+    fn forward(zs: &[f64], q: f64, r: f64, gate: f64) -> Vec<FilterStep> {
+        let mut f = CvFilter::new(zs[0], r * r, 1.0);
+        let mut steps = vec![FilterStep { prior: f, post: f }];
+        for &z in &zs[1..] {
+            f.predict(q);
+            let prior = f;
+            let k = f.update_adaptive(z, r * r, gate);
+            steps.push(FilterStep { prior: prior.inflated(k), post: f });
+        }
+        steps
+    }
+
+    /// A sinusoid (the head moving to and fro) seen with noise: the RTS smoother's error is well under
+    /// the forward filter's — it has no lag and averages the future too — with or without the
+    /// adaptive inflation; its variance is no larger than the filter's.
+    #[test]
+    fn rts_smoother_beats_the_forward_filter_on_a_noisy_sinusoid() {
+        let mut seed = 7u64;
+        let mut noise = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0
+        };
+        let truth: Vec<f64> = (0..200).map(|t| 5.0 * (t as f64 * 0.15).sin()).collect();
+        let zs: Vec<f64> = truth.iter().map(|x| x + noise()).collect();
+        for gate in [0.0, 4.0] {
+            let steps = forward(&zs, 0.1, 0.6, gate);
+            let smooth = rts_smooth(&steps);
+            let err = |xs: &mut dyn Iterator<Item = f64>| {
+                xs.zip(&truth).skip(10).map(|(x, t)| (x - t).powi(2)).sum::<f64>().sqrt()
+            };
+            let e_fwd = err(&mut steps.iter().map(|s| s.post.x));
+            let e_rts = err(&mut smooth.iter().map(|s| s.x));
+            let e_raw = err(&mut zs.iter().copied());
+            assert!(e_rts < 0.8 * e_fwd && e_fwd < e_raw, "gate {gate}: rts {e_rts} fwd {e_fwd} raw {e_raw}");
+            assert!(smooth.iter().zip(&steps).all(|(s, f)| s.pxx <= f.post.pxx + 1e-12 && s.pxx > 0.0));
+            assert_eq!(smooth.last().unwrap(), &steps.last().unwrap().post);
+        }
+        assert!(rts_smooth(&[]).is_empty());
+    }
 
     #[test]
     fn follows_a_ramp_and_smooths_noise() {

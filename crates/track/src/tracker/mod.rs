@@ -128,6 +128,24 @@ pub struct TrackerConfig {
     /// Smoothing of the irises in the eye frames (Kalman mode only).
     #[serde(default)]
     pub iris_filter: IrisFilterConfig,
+    /// Offline smoothing (Kalman mode only): record every frame's measurement so that
+    /// [`Tracker::smooth`] can run the fixed-interval RTS smoother over the whole track;
+    /// [`Tracker::track_video`] then returns the smoothed landmarks. Off for live input (it needs the
+    /// future frames).
+    #[serde(default)]
+    pub smooth: bool,
+    /// Process-noise multiplier of the offline pass ([`Tracker::smooth`]); 1 = the forward filter's model.
+    #[serde(default = "smooth_q")]
+    pub smooth_q: f64,
+    /// Let the offline pass run through the forward filter's restarts (a re-initialisation on a large
+    /// innovation, or a loss re-detected in the same frame) instead of starting afresh there: the
+    /// adaptive update follows the jump, and the frames either side are smoothed together.
+    #[serde(default)]
+    pub smooth_across_restarts: bool,
+}
+
+fn smooth_q() -> f64 {
+    TrackerConfig::default().smooth_q
 }
 
 fn yes() -> bool {
@@ -164,6 +182,9 @@ impl Default for TrackerConfig {
             min_box: 16.0,
             irises: true,
             iris_filter: IrisFilterConfig::default(),
+            smooth: false,
+            smooth_q: 1.0,
+            smooth_across_restarts: false,
         }
     }
 }
@@ -172,6 +193,11 @@ impl TrackerConfig {
     /// Detection + ERT on every frame, no filter (dlib's per-frame pipeline).
     pub fn per_frame() -> Self {
         TrackerConfig { kalman: false, ..Self::default() }
+    }
+
+    /// The Kalman tracker with the offline RTS smoother (for files: `mpeg4face track`'s default).
+    pub fn offline() -> Self {
+        TrackerConfig { smooth: true, ..Self::default() }
     }
 }
 
@@ -267,6 +293,16 @@ struct State {
     filters: Vec<CvFilter>,
 }
 
+/// One tracked frame's measurement as the filter took it, for the offline smoother: `start` when it
+/// (re)started the filter, the state-space measurement (angle unwrapped next to the filter's) and the
+/// face scale its noise was set at.
+#[derive(Clone, Debug)]
+struct Measured {
+    start: bool,
+    z: Vec<f64>,
+    scale: f64,
+}
+
 /// Why a measurement was refused.
 enum Reject {
     Implausible,
@@ -288,6 +324,10 @@ pub struct Tracker {
     /// frames since the last search of the whole eye.
     near_irises: [Option<Point2>; 2],
     since_full_iris_search: usize,
+    /// With [`TrackerConfig::smooth`]: one entry per processed frame, `None` where no filtered shape
+    /// was output; `pending` is the current frame's until it is pushed.
+    history: Vec<Option<Measured>>,
+    pending: Option<Measured>,
 }
 
 /// A tracked iris is searched round its last position ([`crate::iris::locate_iris_near`]); every
@@ -351,6 +391,8 @@ impl Tracker {
             irises: IrisSmoother::new(iris_filter),
             near_irises: [None, None],
             since_full_iris_search: 0,
+            history: Vec::new(),
+            pending: None,
         }
     }
 
@@ -470,11 +512,77 @@ impl Tracker {
     }
 
     fn start(&mut self, p: &Projection) {
-        let noise = self.noise(p.pose.scale());
         let z = Self::measurement(p);
-        let filters =
-            z.iter().zip(&noise).map(|(&x, &(r2, q))| CvFilter::new(x, r2, (4.0 * q).powi(2) + r2)).collect();
-        self.state = Some(State { filters });
+        self.state = Some(State { filters: self.initial_filters(&z, p.pose.scale()) });
+        if self.config.smooth {
+            self.pending = Some(Measured { start: true, z, scale: p.pose.scale() });
+        }
+    }
+
+    fn initial_filters(&self, z: &[f64], scale: f64) -> Vec<CvFilter> {
+        let noise = self.noise(scale);
+        z.iter().zip(&noise).map(|(&x, &(r2, q))| CvFilter::new(x, r2, (4.0 * q).powi(2) + r2)).collect()
+    }
+
+    /// Forgets the frames recorded for [`Tracker::smooth`] (the next processed frame is its first).
+    pub fn clear_history(&mut self) {
+        self.history.clear();
+        self.pending = None;
+    }
+
+    /// The fixed-interval Rauch–Tung–Striebel smoothing of `frames`, the frames [`Tracker::process`]
+    /// returned (in order) since the last [`Tracker::clear_history`], with [`TrackerConfig::smooth`]
+    /// on: over each run of frames one filter followed (from a (re)start to the next), the recorded
+    /// measurements are filtered forward again — the same constant-velocity model and adaptive update,
+    /// process noise × [`TrackerConfig::smooth_q`] — and then backward ([`kalman::rts_smooth`]), and
+    /// each frame's landmarks become the smoothed state's shape. Everything else (irises, box,
+    /// confidence) is the forward pass's. Frames without a record are returned unchanged.
+    pub fn smooth(&self, frames: &[TrackFrame]) -> Vec<TrackFrame> {
+        let mut out = frames.to_vec();
+        let n = frames.len().min(self.history.len());
+        let mut i = 0;
+        while i < n {
+            if self.history[i].is_none() {
+                i += 1;
+                continue;
+            }
+            let mut j = i + 1;
+            let across = self.config.smooth_across_restarts;
+            while j < n && self.history[j].as_ref().is_some_and(|m| across || !m.start) {
+                j += 1;
+            }
+            let segment: Vec<&Measured> = self.history[i..j].iter().flatten().collect();
+            for (f, x) in out[i..j].iter_mut().zip(self.smooth_segment(&segment)) {
+                if f.landmarks.is_some() {
+                    f.landmarks = Some(self.pca.reconstruct(&pose_from(&x[..POSE]), &x[POSE..]));
+                }
+            }
+            i = j;
+        }
+        out
+    }
+
+    /// Smoothed states of one filter run (see [`Tracker::smooth`]).
+    fn smooth_segment(&self, segment: &[&Measured]) -> Vec<Vec<f64>> {
+        let Some(first) = segment.first() else {
+            return Vec::new();
+        };
+        let mut filters = self.initial_filters(&first.z, first.scale);
+        let mut steps: Vec<Vec<kalman::FilterStep>> =
+            filters.iter().map(|f| vec![kalman::FilterStep { prior: *f, post: *f }]).collect();
+        for m in &segment[1..] {
+            let q: Vec<f64> =
+                self.noise(filters[2].x.exp()).iter().map(|&(_, q)| q * self.config.smooth_q).collect();
+            let r: Vec<f64> = self.noise(m.scale).iter().map(|&(r2, _)| r2).collect();
+            for (((f, q), r2), (z, st)) in filters.iter_mut().zip(q).zip(r).zip(m.z.iter().zip(&mut steps)) {
+                f.predict(q);
+                let prior = *f;
+                let k = f.update_adaptive(*z, r2, self.config.adapt_nis);
+                st.push(kalman::FilterStep { prior: prior.inflated(k), post: *f });
+            }
+        }
+        let smoothed: Vec<Vec<CvFilter>> = steps.iter().map(|s| kalman::rts_smooth(s)).collect();
+        (0..segment.len()).map(|t| smoothed.iter().map(|c| c[t].x).collect()).collect()
     }
 
     fn state_shape(&self) -> Option<Vec<Point2>> {
@@ -512,6 +620,9 @@ impl Tracker {
         for ((f, &zi), &(r2, _)) in st.filters.iter_mut().zip(&z).zip(&noise) {
             f.update_adaptive(zi, r2, gate);
         }
+        if self.config.smooth {
+            self.pending = Some(Measured { start: false, z, scale: p.pose.scale() });
+        }
         let c_innov = (1.0 - nis / self.config.nis_gate).clamp(0.0, 1.0) as f32;
         Ok(self.shape_confidence(p).min(c_innov))
     }
@@ -547,7 +658,12 @@ impl Tracker {
         let t = Instant::now();
         let grey = grey_like_dlib(rgb);
         self.stats.grey_time += t.elapsed();
+        self.pending = None;
         let mut out = self.process_shape(rgb, &grey, index, time);
+        if self.config.smooth && self.config.kalman {
+            let m = self.pending.take().filter(|_| out.landmarks.is_some());
+            self.history.push(m);
+        }
         match (&out.landmarks, self.config.irises) {
             (Some(points), true) => {
                 let t = Instant::now();
@@ -671,6 +787,7 @@ impl Tracker {
             }
             None => {
                 self.stats.losses += 1;
+                self.pending = None;
                 self.state = None;
                 self.irises.reset();
                 self.near_irises = [None, None];
@@ -680,8 +797,9 @@ impl Tracker {
         out
     }
 
-    /// Tracks every frame of `reader`; `on_frame` sees each decoded frame and its result (progress,
-    /// overlay). Stops at the first decoding error (returned with the frame number reached).
+    /// Tracks every frame of `reader`; `on_frame` sees each decoded frame and its forward result
+    /// (progress, overlay). With [`TrackerConfig::smooth`] the returned track is the RTS-smoothed one
+    /// ([`Tracker::smooth`]). Stops at the first decoding error (returned with the frame number reached).
     pub fn track_video(
         &mut self,
         reader: &mut VideoReader,
@@ -689,11 +807,15 @@ impl Tracker {
     ) -> Result<Track, TrackError> {
         let info = reader.info().clone();
         let mut frames = Vec::new();
+        self.clear_history();
         for f in reader.by_ref() {
             let f = f.map_err(|e| TrackError::Video { frame: frames.len(), source: e })?;
             let t = self.process(&f.image, f.index, f.time_s);
             on_frame(&f, &t).map_err(|message| TrackError::Output { frame: f.index, message })?;
             frames.push(t);
+        }
+        if self.config.smooth && self.config.kalman {
+            frames = self.smooth(&frames);
         }
         Ok(Track {
             fps: info.fps,
@@ -722,6 +844,23 @@ pub enum TrackError {
 fn mean_distance(a: &[Point2], b: &[Point2]) -> f64 {
     a.iter().zip(b).map(|(p, q)| ((p[0] - q[0]) as f64).hypot((p[1] - q[1]) as f64)).sum::<f64>()
         / a.len().max(1) as f64
+}
+
+/// Mean distance of `a`'s landmarks from `reference`'s, frame by frame, in % of the reference's
+/// inter-ocular distance (outer eye corners), over the frames both have; `None` when there are none.
+pub fn mean_distance_pct(a: &[TrackFrame], reference: &[TrackFrame]) -> Option<f64> {
+    let mut sum = 0.0;
+    let mut n = 0;
+    for (a, b) in a.iter().zip(reference) {
+        if let (Some(a), Some(b)) = (&a.landmarks, &b.landmarks) {
+            let d = iod(b);
+            if a.len() == b.len() && d > 1e-6 {
+                sum += mean_distance(a, b) / d;
+                n += 1;
+            }
+        }
+    }
+    (n > 0).then(|| 100.0 * sum / n as f64)
 }
 
 /// Outer-eye-corner distance of a 68-point shape.
