@@ -199,7 +199,7 @@ fn config_from_env() -> TrackerConfig {
     scaled_config(&spec)
 }
 
-/// `adapt:qmul:rmul[:refine_shift[:smooth_q]]`: the default config with that adaptive gate, process
+/// `adapt:qmul:rmul[:refine_shift[:smooth_q[:smooth_adapt_nis[:smooth_offsets (0/1)]]]]`: the default config with that adaptive gate, process
 /// and measurement noise multipliers (and refinement shift, offline smoother's process-noise multiplier).
 fn scaled_config(spec: &str) -> TrackerConfig {
     let v: Vec<f64> = spec.split(':').map(|x| x.parse().unwrap()).collect();
@@ -216,6 +216,8 @@ fn scaled_config(spec: &str) -> TrackerConfig {
         r_shape: d.r_shape * v[2],
         refine_shift: v.get(3).copied().unwrap_or(d.refine_shift),
         smooth_q: v.get(4).copied().unwrap_or(d.smooth_q),
+        smooth_adapt_nis: v.get(5).copied().unwrap_or(d.smooth_adapt_nis),
+        smooth_offsets: v.get(6).is_none_or(|&x| x != 0.0),
         ..d
     }
 }
@@ -267,6 +269,20 @@ fn moving_lfpw_faces_no_lag_and_steadier() {
         let ((k, sm), (p, _)) = (run(config_from_env()), run(TrackerConfig::per_frame()));
         let ((ek, fk), (ep, fp)) = (nme_pct(&k, &truth), nme_pct(&p, &truth));
         let (es, _) = nme_pct(&sm, &truth);
+        // The per-frame landmarks through the shape model (what the filter's state can represent).
+        let pca = track::tracker::ShapePca::default_model().unwrap();
+        let in_model: Vec<TrackFrame> = p
+            .iter()
+            .map(|f| TrackFrame {
+                landmarks: f
+                    .landmarks
+                    .as_ref()
+                    .and_then(|l| pca.project(l))
+                    .map(|q| pca.reconstruct(&q.pose, &q.b)),
+                ..f.clone()
+            })
+            .collect();
+        eprintln!("  per-frame in the shape model: NME {:.2}%", nme_pct(&in_model, &truth).0);
         if std::env::var_os("MOVING_DEBUG").is_some() {
             for i in 0..video.len() {
                 let e = |f: &[TrackFrame]| nme_pct(&f[i..=i], &truth[i..=i]).0;
@@ -471,7 +487,7 @@ fn irises_are_stable_under_one_pixel_landmark_noise_on_real_frames() {
 
 /// The jitter table of the issue on every clip: per-frame detection + ERT, the forward Kalman filter
 /// and the offline RTS smoother (`SMOOTH_Q` = comma-separated process-noise multipliers of the offline
-/// pass, default `1`), each with its distance from per-frame ERT, and the split of each track's jitter
+/// pass, each optionally `/gate` for its adaptive gate; default the configured ones), each with its distance from per-frame ERT, and the split of each track's jitter
 /// into its rigid part (the similarity pose moving the track's mean shape) and its non-rigid part (the
 /// shape coefficients at a fixed pose). Irises off (they do not feed back into the landmarks).
 #[test]
@@ -486,10 +502,14 @@ fn smoother_jitter_table() {
     if std::env::var("SMOOTH_CLIPS").is_ok_and(|v| !v.contains("carphone")) {
         clips.remove(0);
     }
-    let qs: Vec<f64> = std::env::var("SMOOTH_Q")
-        .unwrap_or_else(|_| "1".into())
+    let d = TrackerConfig::default();
+    let qs: Vec<(f64, f64)> = std::env::var("SMOOTH_Q")
+        .unwrap_or_else(|_| format!("{}/{}", d.smooth_q, d.smooth_adapt_nis))
         .split(',')
-        .map(|q| q.parse().unwrap())
+        .map(|q| {
+            let mut it = q.split('/').map(|x| x.parse().unwrap());
+            (it.next().unwrap(), it.next().unwrap_or(d.smooth_adapt_nis))
+        })
         .collect();
     println!("| clip | per-frame jitter (rigid / shape) | forward ratio | dist | smoothed (q×) ratio | dist | rigid / shape jitter of smoothed |");
     println!("|---|---|---|---|---|---|---|");
@@ -506,18 +526,16 @@ fn smoother_jitter_table() {
         let mut cells = Vec::new();
         let (fr, fs) = rigid_and_shape_jitter(t.pca(), &fwd);
         for across in [false, true] {
-            for &q in &qs {
+            for &(q, gate) in &qs {
                 t.config.smooth_q = q;
+                t.config.smooth_adapt_nis = gate;
                 t.config.smooth_across_restarts = across;
                 let sm = t.smooth(&fwd);
                 let js = jitter(&sm).unwrap().mean_pct;
                 let (ds, _) = distance_pct(&sm, &base);
                 let (sr, ss) = rigid_and_shape_jitter(t.pca(), &sm);
-                cells.push(format!(
-                    "{q}{}: {:.3} | {ds:.2}% | {sr:.3} / {ss:.3}",
-                    if across { "x" } else { "" },
-                    js / jb
-                ));
+                let x = if across { "x" } else { "" };
+                cells.push(format!("{q}/{gate}{x}: {:.3} | {ds:.2}% | {sr:.3} / {ss:.3}", js / jb));
             }
         }
         println!(

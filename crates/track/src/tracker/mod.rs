@@ -137,15 +137,26 @@ pub struct TrackerConfig {
     /// Process-noise multiplier of the offline pass ([`Tracker::smooth`]); 1 = the forward filter's model.
     #[serde(default = "smooth_q")]
     pub smooth_q: f64,
+    /// The offline pass's adaptive-update gate (as [`TrackerConfig::adapt_nis`]; 0 = plain update).
+    #[serde(default = "smooth_adapt_nis")]
+    pub smooth_adapt_nis: f64,
     /// Let the offline pass run through the forward filter's restarts (a re-initialisation on a large
     /// innovation, or a loss re-detected in the same frame) instead of starting afresh there: the
     /// adaptive update follows the jump, and the frames either side are smoothed together.
     #[serde(default)]
     pub smooth_across_restarts: bool,
+    /// Smooth and output the out-of-model part of the measured shapes too ([`Projection::offsets`]),
+    /// not only the shape model's modes: the person-specific detail the modes miss.
+    #[serde(default = "yes")]
+    pub smooth_offsets: bool,
 }
 
 fn smooth_q() -> f64 {
     TrackerConfig::default().smooth_q
+}
+
+fn smooth_adapt_nis() -> f64 {
+    TrackerConfig::default().smooth_adapt_nis
 }
 
 fn yes() -> bool {
@@ -184,7 +195,9 @@ impl Default for TrackerConfig {
             iris_filter: IrisFilterConfig::default(),
             smooth: false,
             smooth_q: 1.0,
+            smooth_adapt_nis: 4.0,
             smooth_across_restarts: false,
+            smooth_offsets: true,
         }
     }
 }
@@ -301,6 +314,8 @@ struct Measured {
     start: bool,
     z: Vec<f64>,
     scale: f64,
+    /// [`Projection::offsets`], flattened `x0 y0 x1 y1 …`.
+    offsets: Vec<f64>,
 }
 
 /// Why a measurement was refused.
@@ -362,6 +377,10 @@ fn model_description(method: &LandmarkMethod, pca: &ShapePca, detector: &str) ->
 
 fn pose_coords(p: &Similarity2) -> [f64; 4] {
     [p.tx, p.ty, p.scale().ln(), p.angle()]
+}
+
+fn flat(offsets: &[[f64; 2]]) -> Vec<f64> {
+    offsets.iter().flatten().copied().collect()
 }
 
 fn pose_from(c: &[f64]) -> Similarity2 {
@@ -515,7 +534,8 @@ impl Tracker {
         let z = Self::measurement(p);
         self.state = Some(State { filters: self.initial_filters(&z, p.pose.scale()) });
         if self.config.smooth {
-            self.pending = Some(Measured { start: true, z, scale: p.pose.scale() });
+            self.pending =
+                Some(Measured { start: true, z, scale: p.pose.scale(), offsets: flat(&p.offsets) });
         }
     }
 
@@ -533,8 +553,8 @@ impl Tracker {
     /// The fixed-interval Rauch–Tung–Striebel smoothing of `frames`, the frames [`Tracker::process`]
     /// returned (in order) since the last [`Tracker::clear_history`], with [`TrackerConfig::smooth`]
     /// on: over each run of frames one filter followed (from a (re)start to the next), the recorded
-    /// measurements are filtered forward again — the same constant-velocity model and adaptive update,
-    /// process noise × [`TrackerConfig::smooth_q`] — and then backward ([`kalman::rts_smooth`]), and
+    /// measurements are filtered forward again — the same constant-velocity model, process noise ×
+    /// [`TrackerConfig::smooth_q`], adaptive gate [`TrackerConfig::smooth_adapt_nis`] — and then backward ([`kalman::rts_smooth`]), and
     /// each frame's landmarks become the smoothed state's shape. Everything else (irises, box,
     /// confidence) is the forward pass's. Frames without a record are returned unchanged.
     pub fn smooth(&self, frames: &[TrackFrame]) -> Vec<TrackFrame> {
@@ -552,9 +572,12 @@ impl Tracker {
                 j += 1;
             }
             let segment: Vec<&Measured> = self.history[i..j].iter().flatten().collect();
+            let modes = POSE + self.pca.n_modes();
             for (f, x) in out[i..j].iter_mut().zip(self.smooth_segment(&segment)) {
                 if f.landmarks.is_some() {
-                    f.landmarks = Some(self.pca.reconstruct(&pose_from(&x[..POSE]), &x[POSE..]));
+                    let offsets: Vec<[f64; 2]> = x[modes..].chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+                    let pose = pose_from(&x[..POSE]);
+                    f.landmarks = Some(self.pca.reconstruct_with_offsets(&pose, &x[POSE..modes], &offsets));
                 }
             }
             i = j;
@@ -563,21 +586,48 @@ impl Tracker {
     }
 
     /// Smoothed states of one filter run (see [`Tracker::smooth`]).
+    /// The state of each frame is the pose and shape coefficients followed (with
+    /// [`TrackerConfig::smooth_offsets`]) by the flattened out-of-model offsets.
     fn smooth_segment(&self, segment: &[&Measured]) -> Vec<Vec<f64>> {
         let Some(first) = segment.first() else {
             return Vec::new();
         };
-        let mut filters = self.initial_filters(&first.z, first.scale);
+        let with_offsets = self.config.smooth_offsets;
+        let coords = |m: &Measured| -> Vec<f64> {
+            let mut z = m.z.clone();
+            if with_offsets {
+                z.extend_from_slice(&m.offsets);
+            }
+            z
+        };
+        // The offsets: each normalised point coordinate measured with the shape coefficients' noise
+        // (ERT noise is about isotropic per point), moving like the least-varying mode.
+        let noise = |s: f64| {
+            let mut v = self.noise(s);
+            if with_offsets {
+                let c = &self.config;
+                let q = c.q_shape * self.pca.eigenvalues.last().map_or(0.0, |l| l.sqrt());
+                v.extend(std::iter::repeat((c.r_shape.powi(2), q)).take(first.offsets.len()));
+            }
+            v
+        };
+        let z0 = coords(first);
+        let mut filters: Vec<CvFilter> = z0
+            .iter()
+            .zip(noise(first.scale))
+            .map(|(&x, (r2, q))| CvFilter::new(x, r2, (4.0 * q).powi(2) + r2))
+            .collect();
         let mut steps: Vec<Vec<kalman::FilterStep>> =
             filters.iter().map(|f| vec![kalman::FilterStep { prior: *f, post: *f }]).collect();
         for m in &segment[1..] {
             let q: Vec<f64> =
-                self.noise(filters[2].x.exp()).iter().map(|&(_, q)| q * self.config.smooth_q).collect();
-            let r: Vec<f64> = self.noise(m.scale).iter().map(|&(r2, _)| r2).collect();
-            for (((f, q), r2), (z, st)) in filters.iter_mut().zip(q).zip(r).zip(m.z.iter().zip(&mut steps)) {
+                noise(filters[2].x.exp()).iter().map(|&(_, q)| q * self.config.smooth_q).collect();
+            let r: Vec<f64> = noise(m.scale).iter().map(|&(r2, _)| r2).collect();
+            let z = coords(m);
+            for (((f, q), r2), (z, st)) in filters.iter_mut().zip(q).zip(r).zip(z.iter().zip(&mut steps)) {
                 f.predict(q);
                 let prior = *f;
-                let k = f.update_adaptive(*z, r2, self.config.adapt_nis);
+                let k = f.update_adaptive(*z, r2, self.config.smooth_adapt_nis);
                 st.push(kalman::FilterStep { prior: prior.inflated(k), post: *f });
             }
         }
@@ -621,7 +671,8 @@ impl Tracker {
             f.update_adaptive(zi, r2, gate);
         }
         if self.config.smooth {
-            self.pending = Some(Measured { start: false, z, scale: p.pose.scale() });
+            self.pending =
+                Some(Measured { start: false, z, scale: p.pose.scale(), offsets: flat(&p.offsets) });
         }
         let c_innov = (1.0 - nis / self.config.nis_gate).clamp(0.0, 1.0) as f32;
         Ok(self.shape_confidence(p).min(c_innov))

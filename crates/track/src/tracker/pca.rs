@@ -361,14 +361,10 @@ impl ShapePca {
             }
         }
         let fitted = self.shape(&b);
-        let residual = (fitted
-            .iter()
-            .zip(&z)
-            .map(|(f, q)| (f[0] as f64 - q[0]).powi(2) + (f[1] as f64 - q[1]).powi(2))
-            .sum::<f64>()
-            / N as f64)
-            .sqrt();
-        Some(Projection { pose, b, residual })
+        let offsets: Vec<[f64; 2]> =
+            fitted.iter().zip(&z).map(|(f, q)| [q[0] - f[0] as f64, q[1] - f[1] as f64]).collect();
+        let residual = (offsets.iter().map(|o| o[0] * o[0] + o[1] * o[1]).sum::<f64>() / N as f64).sqrt();
+        Some(Projection { pose, b, residual, offsets })
     }
 
     /// Squared Mahalanobis distance of coefficients from the mean shape, `Σ b_k² / λ_k` (≈ number of
@@ -385,6 +381,26 @@ pub struct Projection {
     pub b: Vec<f64>,
     /// RMS distance of the shape from its model reconstruction, in units of the face's RMS radius.
     pub residual: f64,
+    /// The out-of-model part itself: each point minus its model reconstruction, in the normalised
+    /// frame (`points = pose(shape(b) + offsets)` exactly).
+    pub offsets: Vec<[f64; 2]>,
+}
+
+impl ShapePca {
+    /// Image landmarks for pose `pose`, coefficients `b` and out-of-model `offsets` (normalised frame,
+    /// as [`Projection::offsets`]).
+    pub fn reconstruct_with_offsets(
+        &self,
+        pose: &Similarity2,
+        b: &[f64],
+        offsets: &[[f64; 2]],
+    ) -> Vec<Point2> {
+        self.shape(b)
+            .into_iter()
+            .zip(offsets.iter().chain(std::iter::repeat(&[0.0, 0.0])))
+            .map(|(p, o)| pose.apply([(p[0] as f64 + o[0]) as f32, (p[1] as f64 + o[1]) as f32]))
+            .collect()
+    }
 }
 
 #[cfg(test)]
@@ -425,6 +441,15 @@ mod tests {
         );
         assert!(p0.b.iter().all(|x| x.abs() < 1e-5));
         assert!(p.residual < 1e-3);
+        // Off-model landmarks come back exactly with their offsets.
+        let mut bent = pts.clone();
+        bent[48][0] += 3.0;
+        bent[8][1] -= 2.0;
+        let q = m.project(&bent).unwrap();
+        assert!(q.residual > 0.01);
+        for (a, b) in m.reconstruct_with_offsets(&q.pose, &q.b, &q.offsets).iter().zip(&bent) {
+            assert!((a[0] - b[0]).abs() < 1e-3 && (a[1] - b[1]).abs() < 1e-3, "{a:?} vs {b:?}");
+        }
         assert!((m.mahalanobis2(&b) - m.n_modes() as f64).abs() < 1e-9);
     }
 
