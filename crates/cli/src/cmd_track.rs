@@ -328,8 +328,7 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         let secs = t.elapsed().as_secs_f64();
         modes.push(mode_report(&track, &tracker.stats, secs));
         if kalman {
-            let fwd =
-                Track { frames: forward, method: format!("{} (forward)", track.method), ..track.clone() };
+            let fwd = Track { frames: forward, method: tracker.method().to_string(), ..track.clone() };
             modes.push(mode_report(&fwd, &tracker.stats, secs));
             tracks.push(fwd);
         }

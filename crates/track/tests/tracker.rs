@@ -199,7 +199,7 @@ fn config_from_env() -> TrackerConfig {
     scaled_config(&spec)
 }
 
-/// `adapt:qmul:rmul[:refine_shift[:smooth_q[:smooth_adapt_nis[:smooth_offsets (0/1)]]]]`: the default config with that adaptive gate, process
+/// `adapt:qmul:rmul[:refine_shift[:smooth_q[:smooth_adapt_nis[:smooth_offsets (0/1)[:smooth_q_shape]]]]]`: the default config with that adaptive gate, process
 /// and measurement noise multipliers (and refinement shift, offline smoother's process-noise multiplier).
 fn scaled_config(spec: &str) -> TrackerConfig {
     let v: Vec<f64> = spec.split(':').map(|x| x.parse().unwrap()).collect();
@@ -216,6 +216,7 @@ fn scaled_config(spec: &str) -> TrackerConfig {
         r_shape: d.r_shape * v[2],
         refine_shift: v.get(3).copied().unwrap_or(d.refine_shift),
         smooth_q: v.get(4).copied().unwrap_or(d.smooth_q),
+        smooth_q_shape: v.get(7).or(v.get(4)).copied().unwrap_or(d.smooth_q_shape),
         smooth_adapt_nis: v.get(5).copied().unwrap_or(d.smooth_adapt_nis),
         smooth_offsets: v.get(6).is_none_or(|&x| x != 0.0),
         ..d
@@ -486,8 +487,8 @@ fn irises_are_stable_under_one_pixel_landmark_noise_on_real_frames() {
 }
 
 /// The jitter table of the issue on every clip: per-frame detection + ERT, the forward Kalman filter
-/// and the offline RTS smoother (`SMOOTH_Q` = comma-separated process-noise multipliers of the offline
-/// pass, each optionally `/gate` for its adaptive gate; default the configured ones), each with its distance from per-frame ERT, and the split of each track's jitter
+/// and the offline RTS smoother (`SMOOTH_Q` = comma-separated `q[/gate[/q_shape]]`: the offline pass's
+/// pose process-noise multiplier, adaptive gate and shape multiplier; default the configured ones), each with its distance from per-frame ERT, and the split of each track's jitter
 /// into its rigid part (the similarity pose moving the track's mean shape) and its non-rigid part (the
 /// shape coefficients at a fixed pose). Irises off (they do not feed back into the landmarks).
 #[test]
@@ -503,12 +504,12 @@ fn smoother_jitter_table() {
         clips.remove(0);
     }
     let d = TrackerConfig::default();
-    let qs: Vec<(f64, f64)> = std::env::var("SMOOTH_Q")
-        .unwrap_or_else(|_| format!("{}/{}", d.smooth_q, d.smooth_adapt_nis))
+    let qs: Vec<(f64, f64, f64)> = std::env::var("SMOOTH_Q")
+        .unwrap_or_else(|_| format!("{}/{}/{}", d.smooth_q, d.smooth_adapt_nis, d.smooth_q_shape))
         .split(',')
         .map(|q| {
-            let mut it = q.split('/').map(|x| x.parse().unwrap());
-            (it.next().unwrap(), it.next().unwrap_or(d.smooth_adapt_nis))
+            let v: Vec<f64> = q.split('/').map(|x| x.parse().unwrap()).collect();
+            (v[0], v.get(1).copied().unwrap_or(d.smooth_adapt_nis), v.get(2).copied().unwrap_or(v[0]))
         })
         .collect();
     println!("| clip | per-frame jitter (rigid / shape) | forward ratio | dist | smoothed (q×) ratio | dist | rigid / shape jitter of smoothed |");
@@ -526,16 +527,22 @@ fn smoother_jitter_table() {
         let mut cells = Vec::new();
         let (fr, fs) = rigid_and_shape_jitter(t.pca(), &fwd);
         for across in [false, true] {
-            for &(q, gate) in &qs {
+            for &(q, gate, q_shape) in &qs {
                 t.config.smooth_q = q;
                 t.config.smooth_adapt_nis = gate;
+                t.config.smooth_q_shape = q_shape;
                 t.config.smooth_across_restarts = across;
                 let sm = t.smooth(&fwd);
                 let js = jitter(&sm).unwrap().mean_pct;
                 let (ds, _) = distance_pct(&sm, &base);
                 let (sr, ss) = rigid_and_shape_jitter(t.pca(), &sm);
                 let x = if across { "x" } else { "" };
-                cells.push(format!("{q}/{gate}{x}: {:.3} | {ds:.2}% | {sr:.3} / {ss:.3}", js / jb));
+                let (de, dm) =
+                    (subset_distance_pct(&sm, &base, 36..48), subset_distance_pct(&sm, &base, 48..68));
+                cells.push(format!(
+                    "{q}/{gate}/{q_shape}{x}: {:.3} | {ds:.2}% (eyes {de:.2}%, mouth {dm:.2}%) | {sr:.3} / {ss:.3}",
+                    js / jb
+                ));
             }
         }
         println!(
@@ -546,6 +553,29 @@ fn smoother_jitter_table() {
             t.stats.reinits
         );
     }
+}
+
+/// Mean distance of the landmarks `range` of `a` from `b`'s after removing each frame's mean offset
+/// of those points (the shape of the eyes or mouth, not their position), in % of `b`'s eye distance.
+fn subset_distance_pct(a: &[TrackFrame], b: &[TrackFrame], range: std::ops::Range<usize>) -> f64 {
+    let mut d = 0.0;
+    let mut n = 0;
+    for (a, b) in a.iter().zip(b) {
+        if let (Some(a), Some(b)) = (&a.landmarks, &b.landmarks) {
+            let iod = (b[36][0] - b[45][0]).hypot(b[36][1] - b[45][1]) as f64;
+            let k = range.len() as f64;
+            let mean = |l: &[[f32; 2]], c: usize| range.clone().map(|i| l[i][c] as f64).sum::<f64>() / k;
+            let (ox, oy) = (mean(a, 0) - mean(b, 0), mean(a, 1) - mean(b, 1));
+            d += range
+                .clone()
+                .map(|i| (a[i][0] as f64 - ox - b[i][0] as f64).hypot(a[i][1] as f64 - oy - b[i][1] as f64))
+                .sum::<f64>()
+                / k
+                / iod;
+            n += 1;
+        }
+    }
+    100.0 * d / n.max(1) as f64
 }
 
 /// Jitter of the rigid and of the non-rigid part of a track: each frame's landmarks projected on the

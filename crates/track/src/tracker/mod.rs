@@ -137,6 +137,9 @@ pub struct TrackerConfig {
     /// Process-noise multiplier of the offline pass ([`Tracker::smooth`]); 1 = the forward filter's model.
     #[serde(default = "smooth_q")]
     pub smooth_q: f64,
+    /// The same for the shape coefficients and out-of-model offsets (non-rigid motion: mouth, blinks).
+    #[serde(default = "smooth_q_shape")]
+    pub smooth_q_shape: f64,
     /// The offline pass's adaptive-update gate (as [`TrackerConfig::adapt_nis`]; 0 = plain update).
     #[serde(default = "smooth_adapt_nis")]
     pub smooth_adapt_nis: f64,
@@ -153,6 +156,10 @@ pub struct TrackerConfig {
 
 fn smooth_q() -> f64 {
     TrackerConfig::default().smooth_q
+}
+
+fn smooth_q_shape() -> f64 {
+    TrackerConfig::default().smooth_q_shape
 }
 
 fn smooth_adapt_nis() -> f64 {
@@ -194,7 +201,8 @@ impl Default for TrackerConfig {
             irises: true,
             iris_filter: IrisFilterConfig::default(),
             smooth: false,
-            smooth_q: 1.0,
+            smooth_q: 4.0,
+            smooth_q_shape: 4.0,
             smooth_adapt_nis: 4.0,
             smooth_across_restarts: false,
             smooth_offsets: true,
@@ -256,7 +264,7 @@ pub struct Track {
     pub fps: f64,
     pub width: u32,
     pub height: u32,
-    /// e.g. `"ert+kalman-pca"` or `"ert-per-frame"`.
+    /// e.g. `"ert+kalman-pca"` (forward filter), `"ert+kalman-pca+rts"` (smoothed) or `"ert-per-frame"`.
     pub method: String,
     /// The landmark and shape models used.
     pub model: String,
@@ -554,7 +562,7 @@ impl Tracker {
     /// returned (in order) since the last [`Tracker::clear_history`], with [`TrackerConfig::smooth`]
     /// on: over each run of frames one filter followed (from a (re)start to the next), the recorded
     /// measurements are filtered forward again — the same constant-velocity model, process noise ×
-    /// [`TrackerConfig::smooth_q`], adaptive gate [`TrackerConfig::smooth_adapt_nis`] — and then backward ([`kalman::rts_smooth`]), and
+    /// [`TrackerConfig::smooth_q`] (pose) and [`TrackerConfig::smooth_q_shape`] (shape), adaptive gate [`TrackerConfig::smooth_adapt_nis`] — and then backward ([`kalman::rts_smooth`]), and
     /// each frame's landmarks become the smoothed state's shape. Everything else (irises, box,
     /// confidence) is the forward pass's. Frames without a record are returned unchanged.
     pub fn smooth(&self, frames: &[TrackFrame]) -> Vec<TrackFrame> {
@@ -620,8 +628,12 @@ impl Tracker {
         let mut steps: Vec<Vec<kalman::FilterStep>> =
             filters.iter().map(|f| vec![kalman::FilterStep { prior: *f, post: *f }]).collect();
         for m in &segment[1..] {
-            let q: Vec<f64> =
-                noise(filters[2].x.exp()).iter().map(|&(_, q)| q * self.config.smooth_q).collect();
+            let (qp, qs) = (self.config.smooth_q, self.config.smooth_q_shape);
+            let q: Vec<f64> = noise(filters[2].x.exp())
+                .iter()
+                .enumerate()
+                .map(|(i, &(_, q))| q * if i < POSE { qp } else { qs })
+                .collect();
             let r: Vec<f64> = noise(m.scale).iter().map(|&(r2, _)| r2).collect();
             let z = coords(m);
             for (((f, q), r2), (z, st)) in filters.iter_mut().zip(q).zip(r).zip(z.iter().zip(&mut steps)) {
@@ -865,14 +877,16 @@ impl Tracker {
             on_frame(&f, &t).map_err(|message| TrackError::Output { frame: f.index, message })?;
             frames.push(t);
         }
+        let mut method = self.method().to_string();
         if self.config.smooth && self.config.kalman {
             frames = self.smooth(&frames);
+            method.push_str("+rts");
         }
         Ok(Track {
             fps: info.fps,
             width: info.width,
             height: info.height,
-            method: self.method().to_string(),
+            method,
             model: self.model_name.clone(),
             frames,
         })
