@@ -71,6 +71,37 @@ fn holds_the_face_on_carphone_and_is_steadier_than_per_frame() {
     }
 }
 
+/// The offline pass re-filters the recorded measurements: with the forward filter's own model (process
+/// noise × 1, its adaptive gate, no offsets) it must end where the forward filter ended (the RTS
+/// smoother's last frame is the filter's), and over the one segment its output is steadier.
+#[test]
+fn offline_pass_with_the_forward_model_ends_on_the_forward_filter() {
+    let d = TrackerConfig::default();
+    let config = TrackerConfig {
+        irises: false,
+        smooth_q: 1.0,
+        smooth_q_shape: 1.0,
+        smooth_adapt_nis: d.adapt_nis,
+        smooth_offsets: false,
+        ..TrackerConfig::offline()
+    };
+    let mut t = Tracker::with_default_models(config).unwrap();
+    let frames: Vec<_> = VideoReader::open(video("carphone.mp4")).unwrap().map(|f| f.unwrap()).collect();
+    let fwd: Vec<_> = frames.iter().map(|f| t.process(&f.image, f.index, f.time_s)).collect();
+    assert_eq!(t.stats.losses + t.stats.reinits, 0, "{:?}", t.stats);
+    let sm = t.smooth(&fwd);
+    let (a, b) =
+        (fwd.last().unwrap().landmarks.as_ref().unwrap(), sm.last().unwrap().landmarks.as_ref().unwrap());
+    for (p, q) in a.iter().zip(b) {
+        assert!((p[0] - q[0]).abs() < 1e-3 && (p[1] - q[1]).abs() < 1e-3, "{p:?} vs {q:?}");
+    }
+    let (jf, js) = (jitter(&fwd).unwrap().mean_pct, jitter(&sm).unwrap().mean_pct);
+    assert!(js < 0.8 * jf, "smoothed {js} vs forward {jf}");
+    // Without the history (a tracker that did not record) nothing changes.
+    let plain = Tracker::with_default_models(TrackerConfig { irises: false, ..d }).unwrap();
+    assert_eq!(plain.smooth(&fwd), fwd);
+}
+
 #[test]
 fn no_face_gives_null_frames() {
     let mut t = Tracker::with_default_models(TrackerConfig::default()).unwrap();
@@ -375,10 +406,12 @@ fn moving_lfpw_faces_no_lag_and_steadier() {
         jk / jp,
         js / jp
     );
-    // The smoother sees the future frames too: on this known motion it must be at least as accurate
-    // as the forward filter, and its error steadier.
+    // The offline smoother sees the future frames too and keeps the out-of-model detail: on this known
+    // motion it must be as accurate as per-frame ERT (measured, 4 faces: NME 1.87% vs 1.88%, forward
+    // filter 2.30%) and its error steadier (error jitter 0.53 vs 0.81).
     assert!(ns <= nk + 0.02 * c, "smoothed NME {:.2}% vs forward {:.2}%", ns / c, nk / c);
-    assert!(js < 1.5 * jp, "smoothed error jitter {js} vs per-frame {jp}");
+    assert!(ns <= np + 0.1 * c, "smoothed NME {:.2}% vs per-frame {:.2}%", ns / c, np / c);
+    assert!(js < jp, "smoothed error jitter {js} vs per-frame {jp}");
     assert!(count >= 1 && count + 1 >= n, "{count} of {n} faces tracked");
     // Measured (4 faces): NME 2.30% vs 1.88% — the lag on this fast motion costs 0.4% of the IOD.
     assert!(nk / c <= np / c + 0.75, "Kalman NME {:.2}% vs per-frame {:.2}%", nk / c, np / c);

@@ -615,7 +615,7 @@ impl Tracker {
             if with_offsets {
                 let c = &self.config;
                 let q = c.q_shape * self.pca.eigenvalues.last().map_or(0.0, |l| l.sqrt());
-                v.extend(std::iter::repeat((c.r_shape.powi(2), q)).take(first.offsets.len()));
+                v.extend(std::iter::repeat_n((c.r_shape.powi(2), q), first.offsets.len()));
             }
             v
         };
