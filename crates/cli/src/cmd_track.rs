@@ -64,8 +64,9 @@ pub struct TrackArgs {
     #[arg(long)]
     pub no_kalman: bool,
     /// Output the causal (forward) Kalman filter's landmarks instead of the offline smoothed ones. On
-    /// a file the default is the fixed-interval RTS smoother over the whole track (uses future frames,
-    /// no lag; about half the forward filter's jitter); --stdin input is always forward-filtered.
+    /// a file the default is the fixed-interval RTS smoother over the whole track: it uses the later
+    /// frames too, so it has no lag and 0.55–0.87× the forward filter's jitter; --stdin input is always
+    /// forward-filtered. The overlay then shows the smoothed landmarks (the file is decoded twice).
     #[arg(long)]
     pub no_smooth: bool,
     /// Which face to follow when (re)detecting: 0 = the largest, 1 = the second largest, ...

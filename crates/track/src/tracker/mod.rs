@@ -29,26 +29,55 @@
 //! With `kalman: false` ([`TrackerConfig::per_frame`]) every frame is detected afresh and the ERT runs in
 //! the detector's box, as dlib's usual per-frame pipeline does — the baseline [`jitter`] compares with.
 //!
-//! Measured (`mpeg4face track VIDEO --jitter-report`, release build, 2-core machine shared with other
-//! jobs; jitter in % of the outer-eye-corner distance, Kalman / per-frame detection + ERT), before the
-//! adaptive update and refinement pass: carphone.mp4 (176×144, 120 frames) 2.25 / 6.06 (ratio 0.37),
-//! one detection, no loss; LivePortrait 0.35–0.55 on d0, d3, d10, d13, d14, d18, d19, d20, 0.89 on d11
-//! and 0.92 on d12. On d12 (fast head shakes) that tracker drifted off the face for dozens of frames
-//! with confidence ≈ 0.7 (mean distance from per-frame ERT 58.6% of the IOD). With the adaptive update
-//! (gate 4) and the refinement pass (shift 0.05), sweep `cargo test -p track --release --test tracker
-//! -- --ignored sweep_adaptive --nocapture`: d12 distance 7.7% (ratio 0.98, 10 losses all recovered in
-//! the same frame), d11 distance 2.81% → 1.71% (ratio 0.87). Jitter ratios with these defaults
-//! (`--jitter-report`): carphone 0.42, d0 0.40, d3 0.37, d10 0.60, d11 0.87, d12 0.98, d13 0.52, d14
-//! 0.59, d18 0.35, d19 0.44, d20 0.56 — the adaptive update costs 0.04–0.08 of ratio on d10, d14, d20
-//! against the plain update (0.52, 0.54, 0.52 with the refinement pass alone) but halves the lag error
-//! on fast motion (below). Known fragility: the gate/shift pairs (4, 0.1) and (9, 0.05) let the track
-//! drift on carphone (distance 21%); (4, 0.05) does not, on any of the clips above.
-//! The two fast clips stay far above the 0.5; likely (not shown on them: there is no annotated
-//! video) because their per-frame jitter is mostly the real acceleration of the head, as on LFPW faces
-//! moved with known landmarks (test `moving_lfpw_faces_no_lag_and_steadier`: the true motion's second
-//! difference is 2.7% IOD against per-frame 2.9%), which a smoother cannot remove without lag. On that
-//! synthetic fast motion the tracker's NME is 2.30% against per-frame 1.88% (4.02% with the plain
-//! update and the refinement pass), and the jitter of its error is 0.95× per-frame's.
+//! **Offline smoothing** ([`TrackerConfig::smooth`], `mpeg4face track`'s default on a file;
+//! `--no-smooth` and `--stdin`/live input keep the causal filter above): each tracked frame's
+//! measurement is recorded — pose, shape coefficients and the out-of-model offsets
+//! ([`Projection::offsets`], the person-specific detail 20 modes miss) — and at the end of the video
+//! [`Tracker::smooth`] filters each run between two filter (re)starts forward again and backward with
+//! the fixed-interval Rauch–Tung–Striebel smoother ([`kalman::rts_smooth`]), so every frame's estimate
+//! uses the frames after it as well: no lag, so the process noise can be 4× the causal filter's
+//! ([`TrackerConfig::smooth_q`], [`TrackerConfig::smooth_q_shape`]). The track's loss/re-detection
+//! decisions and the irises are the forward pass's (the irises are image measurements located from the
+//! forward landmarks; they are not moved).
+//!
+//! History of the forward filter (`mpeg4face track VIDEO --jitter-report`; jitter in % of the
+//! outer-eye-corner distance, ratio Kalman / per-frame detection + ERT): the plain filter gave 0.37 on
+//! carphone, 0.35–0.55 on most LivePortrait clips, 0.89 on d11 and 0.92 on d12, where it drifted off
+//! the face (distance from per-frame ERT 58.6% IOD). The adaptive update (gate 4) and the refinement
+//! pass (shift 0.05) brought d12 to 7.7% (`cargo test -p track --release --test tracker -- --ignored
+//! sweep_adaptive --nocapture`) at 0.04–0.08 of ratio on d10, d14, d20. Known fragility: the
+//! gate/shift pairs (4, 0.1) and (9, 0.05) let the track drift on carphone (distance 21%); (4, 0.05)
+//! does not, on any clip here.
+//!
+//! Measured with the smoother (`cargo test -p track --release --test tracker -- --ignored
+//! smoother_jitter_table --nocapture`, the same figures as `--jitter-report`; "dist" = mean distance
+//! from per-frame ERT, % IOD): jitter ratio forward → smoothed, dist forward → smoothed —
+//! carphone 0.42 → 0.28 (3.74 → 3.15%), d0 0.39 → 0.24 (1.16 → 0.72%), d3 0.37 → 0.23 (1.52 → 0.63%),
+//! d10 0.60 → 0.36 (2.04 → 1.45%), d11 0.87 → 0.76 (1.72 → 0.75%), d12 0.98 → 0.84 (7.78 → 7.48%),
+//! d13 0.52 → 0.29 (1.69 → 0.73%), d14 0.59 → 0.36 (1.41 → 0.87%), d18 0.35 → 0.19 (1.52 → 0.91%),
+//! d19 0.44 → 0.24 (1.50 → 1.02%), d20 0.56 → 0.38 (1.61 → 0.77%): under half of per-frame on 9 of the
+//! 11 clips, and closer to per-frame ERT on all. On LFPW faces moved with known landmarks
+//! (`MOVING_FACES=4 cargo test -p track --release --test tracker moving -- --nocapture`) NME68 is
+//! 1.87% smoothed, 2.30% forward, 1.88% per-frame, and the jitter of the error 0.53 / 0.76 / 0.81: the
+//! forward filter's loss there was mostly the 20-mode subspace (per-frame ERT projected on it: 2.08%),
+//! which the offsets restore. Without the offsets the smoother's NME is 2.09% (same jitter); with the
+//! causal filter's noise (× 1) 2.19%.
+//!
+//! What remains on d11 and d12 is rigid head motion. Split of the jitter into the similarity pose
+//! moving the mean shape and the shape coefficients at a fixed pose (same test): d11 per-frame 2.59
+//! rigid / 1.43 shape, smoothed 2.15 / 0.76 — the non-rigid part is halved, the rigid part only 0.83×;
+//! d12 per-frame 14.3 / 2.5, smoothed 11.6 / 2.9. d12 is fast head shaking whose per-frame motion is
+//! 13.9% IOD between distinct frames, and 38 of its 182 frame pairs are repeated frames (mean grey
+//! difference < 0.3 of 255 on a 64×64 thumbnail; per-frame ERT moves 0.8% IOD across them): the video
+//! itself stutters, so its second difference (14.4% IOD) is mostly real motion — on the triples with
+//! no repeated frame per-frame jitter is still 14.1%. d11 has no repeated frames and sustained fast
+//! motion. Forcing the ratio down there costs accuracy (measured without the offsets): a plain
+//! (non-adaptive) offline update, noise × 2, run across restarts ([`TrackerConfig::smooth_across_restarts`])
+//! gives d12 0.35 but moves it to 9.6% from per-frame (lag), and the causal filter's process noise
+//! (× 1) gives no lower d11 jitter (0.76) at 1.69% distance. Lower shape process noise
+//! (× 1 instead of × 4) trims the shape jitter (d0 0.24 → 0.17) but lags the eyes and mouth (eye-shape
+//! distance from per-frame d0 0.50 → 0.58%, d10 0.57 → 0.64%, mouth on d11 0.46 → 0.70%), so the
+//! default keeps pose and shape at × 4.
 //!
 //! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
 //! irises, iris_radii, iris_confidence, box, confidence}]}`); the irises are located in each frame from its output
