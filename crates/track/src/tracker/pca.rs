@@ -443,10 +443,11 @@ mod tests {
         assert!(p.residual < 1e-3);
         // Off-model landmarks come back exactly with their offsets.
         let mut bent = pts.clone();
-        bent[48][0] += 3.0;
-        bent[8][1] -= 2.0;
+        for (i, p) in bent.iter_mut().enumerate() {
+            p[0] += if i % 2 == 0 { 1.5 } else { -1.5 };
+        }
         let q = m.project(&bent).unwrap();
-        assert!(q.residual > 0.01);
+        assert!(q.residual > 0.01, "{}", q.residual);
         for (a, b) in m.reconstruct_with_offsets(&q.pose, &q.b, &q.offsets).iter().zip(&bent) {
             assert!((a[0] - b[0]).abs() < 1e-3 && (a[1] - b[1]).abs() < 1e-3, "{a:?} vs {b:?}");
         }
