@@ -29,26 +29,55 @@
 //! With `kalman: false` ([`TrackerConfig::per_frame`]) every frame is detected afresh and the ERT runs in
 //! the detector's box, as dlib's usual per-frame pipeline does — the baseline [`jitter`] compares with.
 //!
-//! Measured (`mpeg4face track VIDEO --jitter-report`, release build, 2-core machine shared with other
-//! jobs; jitter in % of the outer-eye-corner distance, Kalman / per-frame detection + ERT), before the
-//! adaptive update and refinement pass: carphone.mp4 (176×144, 120 frames) 2.25 / 6.06 (ratio 0.37),
-//! one detection, no loss; LivePortrait 0.35–0.55 on d0, d3, d10, d13, d14, d18, d19, d20, 0.89 on d11
-//! and 0.92 on d12. On d12 (fast head shakes) that tracker drifted off the face for dozens of frames
-//! with confidence ≈ 0.7 (mean distance from per-frame ERT 58.6% of the IOD). With the adaptive update
-//! (gate 4) and the refinement pass (shift 0.05), sweep `cargo test -p track --release --test tracker
-//! -- --ignored sweep_adaptive --nocapture`: d12 distance 7.7% (ratio 0.98, 10 losses all recovered in
-//! the same frame), d11 distance 2.81% → 1.71% (ratio 0.87). Jitter ratios with these defaults
-//! (`--jitter-report`): carphone 0.42, d0 0.40, d3 0.37, d10 0.60, d11 0.87, d12 0.98, d13 0.52, d14
-//! 0.59, d18 0.35, d19 0.44, d20 0.56 — the adaptive update costs 0.04–0.08 of ratio on d10, d14, d20
-//! against the plain update (0.52, 0.54, 0.52 with the refinement pass alone) but halves the lag error
-//! on fast motion (below). Known fragility: the gate/shift pairs (4, 0.1) and (9, 0.05) let the track
-//! drift on carphone (distance 21%); (4, 0.05) does not, on any of the clips above.
-//! The two fast clips stay far above the 0.5; likely (not shown on them: there is no annotated
-//! video) because their per-frame jitter is mostly the real acceleration of the head, as on LFPW faces
-//! moved with known landmarks (test `moving_lfpw_faces_no_lag_and_steadier`: the true motion's second
-//! difference is 2.7% IOD against per-frame 2.9%), which a smoother cannot remove without lag. On that
-//! synthetic fast motion the tracker's NME is 2.30% against per-frame 1.88% (4.02% with the plain
-//! update and the refinement pass), and the jitter of its error is 0.95× per-frame's.
+//! **Offline smoothing** ([`TrackerConfig::smooth`], `mpeg4face track`'s default on a file;
+//! `--no-smooth` and `--stdin`/live input keep the causal filter above): each tracked frame's
+//! measurement is recorded — pose, shape coefficients and the out-of-model offsets
+//! ([`Projection::offsets`], the person-specific detail 20 modes miss) — and at the end of the video
+//! [`Tracker::smooth`] filters each run between two filter (re)starts forward again and backward with
+//! the fixed-interval Rauch–Tung–Striebel smoother ([`kalman::rts_smooth`]), so every frame's estimate
+//! uses the frames after it as well: no lag, so the process noise can be 4× the causal filter's
+//! ([`TrackerConfig::smooth_q`], [`TrackerConfig::smooth_q_shape`]). The track's loss/re-detection
+//! decisions and the irises are the forward pass's (the irises are image measurements located from the
+//! forward landmarks; they are not moved).
+//!
+//! History of the forward filter (`mpeg4face track VIDEO --jitter-report`; jitter in % of the
+//! outer-eye-corner distance, ratio Kalman / per-frame detection + ERT): the plain filter gave 0.37 on
+//! carphone, 0.35–0.55 on most LivePortrait clips, 0.89 on d11 and 0.92 on d12, where it drifted off
+//! the face (distance from per-frame ERT 58.6% IOD). The adaptive update (gate 4) and the refinement
+//! pass (shift 0.05) brought d12 to 7.7% (`cargo test -p track --release --test tracker -- --ignored
+//! sweep_adaptive --nocapture`) at 0.04–0.08 of ratio on d10, d14, d20. Known fragility: the
+//! gate/shift pairs (4, 0.1) and (9, 0.05) let the track drift on carphone (distance 21%); (4, 0.05)
+//! does not, on any clip here.
+//!
+//! Measured with the smoother (`cargo test -p track --release --test tracker -- --ignored
+//! smoother_jitter_table --nocapture`, the same figures as `--jitter-report`; "dist" = mean distance
+//! from per-frame ERT, % IOD): jitter ratio forward → smoothed, dist forward → smoothed —
+//! carphone 0.42 → 0.28 (3.74 → 3.15%), d0 0.39 → 0.24 (1.16 → 0.72%), d3 0.37 → 0.23 (1.52 → 0.63%),
+//! d10 0.60 → 0.36 (2.04 → 1.45%), d11 0.87 → 0.76 (1.72 → 0.75%), d12 0.98 → 0.84 (7.78 → 7.48%),
+//! d13 0.52 → 0.29 (1.69 → 0.73%), d14 0.59 → 0.36 (1.41 → 0.87%), d18 0.35 → 0.19 (1.52 → 0.91%),
+//! d19 0.44 → 0.24 (1.50 → 1.02%), d20 0.56 → 0.38 (1.61 → 0.77%): under half of per-frame on 9 of the
+//! 11 clips, and closer to per-frame ERT on all. On LFPW faces moved with known landmarks
+//! (`MOVING_FACES=4 cargo test -p track --release --test tracker moving -- --nocapture`) NME68 is
+//! 1.87% smoothed, 2.30% forward, 1.88% per-frame, and the jitter of the error 0.53 / 0.76 / 0.81: the
+//! forward filter's loss there was mostly the 20-mode subspace (per-frame ERT projected on it: 2.08%),
+//! which the offsets restore. Without the offsets the smoother's NME is 2.09% (same jitter); with the
+//! causal filter's noise (× 1) 2.19%.
+//!
+//! What remains on d11 and d12 is rigid head motion. Split of the jitter into the similarity pose
+//! moving the mean shape and the shape coefficients at a fixed pose (same test): d11 per-frame 2.59
+//! rigid / 1.43 shape, smoothed 2.15 / 0.76 — the non-rigid part is halved, the rigid part only 0.83×;
+//! d12 per-frame 14.3 / 2.5, smoothed 11.6 / 2.9. d12 is fast head shaking whose per-frame motion is
+//! 13.9% IOD between distinct frames, and 38 of its 182 frame pairs are repeated frames (mean grey
+//! difference < 0.3 of 255 on a 64×64 thumbnail; per-frame ERT moves 0.8% IOD across them): the video
+//! itself stutters, so its second difference (14.4% IOD) is mostly real motion — on the triples with
+//! no repeated frame per-frame jitter is still 14.1%. d11 has no repeated frames and sustained fast
+//! motion. Forcing the ratio down there costs accuracy (measured without the offsets): a plain
+//! (non-adaptive) offline update, noise × 2, run across restarts ([`TrackerConfig::smooth_across_restarts`])
+//! gives d12 0.35 but moves it to 9.6% from per-frame (lag), and the causal filter's process noise
+//! (× 1) gives no lower d11 jitter (0.76) at 1.69% distance. Lower shape process noise
+//! (× 1 instead of × 4) trims the shape jitter (d0 0.24 → 0.17) but lags the eyes and mouth (eye-shape
+//! distance from per-frame d0 0.50 → 0.58%, d10 0.57 → 0.64%, mouth on d11 0.46 → 0.70%), so the
+//! default keeps pose and shape at × 4.
 //!
 //! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
 //! irises, iris_radii, iris_confidence, box, confidence}]}`); the irises are located in each frame from its output
@@ -128,6 +157,42 @@ pub struct TrackerConfig {
     /// Smoothing of the irises in the eye frames (Kalman mode only).
     #[serde(default)]
     pub iris_filter: IrisFilterConfig,
+    /// Offline smoothing (Kalman mode only): record every frame's measurement so that
+    /// [`Tracker::smooth`] can run the fixed-interval RTS smoother over the whole track;
+    /// [`Tracker::track_video`] then returns the smoothed landmarks. Off for live input (it needs the
+    /// future frames).
+    #[serde(default)]
+    pub smooth: bool,
+    /// Process-noise multiplier of the offline pass ([`Tracker::smooth`]); 1 = the forward filter's model.
+    #[serde(default = "smooth_q")]
+    pub smooth_q: f64,
+    /// The same for the shape coefficients and out-of-model offsets (non-rigid motion: mouth, blinks).
+    #[serde(default = "smooth_q_shape")]
+    pub smooth_q_shape: f64,
+    /// The offline pass's adaptive-update gate (as [`TrackerConfig::adapt_nis`]; 0 = plain update).
+    #[serde(default = "smooth_adapt_nis")]
+    pub smooth_adapt_nis: f64,
+    /// Let the offline pass run through the forward filter's restarts (a re-initialisation on a large
+    /// innovation, or a loss re-detected in the same frame) instead of starting afresh there: the
+    /// adaptive update follows the jump, and the frames either side are smoothed together.
+    #[serde(default)]
+    pub smooth_across_restarts: bool,
+    /// Smooth and output the out-of-model part of the measured shapes too ([`Projection::offsets`]),
+    /// not only the shape model's modes: the person-specific detail the modes miss.
+    #[serde(default = "yes")]
+    pub smooth_offsets: bool,
+}
+
+fn smooth_q() -> f64 {
+    TrackerConfig::default().smooth_q
+}
+
+fn smooth_q_shape() -> f64 {
+    TrackerConfig::default().smooth_q_shape
+}
+
+fn smooth_adapt_nis() -> f64 {
+    TrackerConfig::default().smooth_adapt_nis
 }
 
 fn yes() -> bool {
@@ -164,6 +229,12 @@ impl Default for TrackerConfig {
             min_box: 16.0,
             irises: true,
             iris_filter: IrisFilterConfig::default(),
+            smooth: false,
+            smooth_q: 4.0,
+            smooth_q_shape: 4.0,
+            smooth_adapt_nis: 4.0,
+            smooth_across_restarts: false,
+            smooth_offsets: true,
         }
     }
 }
@@ -172,6 +243,11 @@ impl TrackerConfig {
     /// Detection + ERT on every frame, no filter (dlib's per-frame pipeline).
     pub fn per_frame() -> Self {
         TrackerConfig { kalman: false, ..Self::default() }
+    }
+
+    /// The Kalman tracker with the offline RTS smoother (for files: `mpeg4face track`'s default).
+    pub fn offline() -> Self {
+        TrackerConfig { smooth: true, ..Self::default() }
     }
 }
 
@@ -217,7 +293,7 @@ pub struct Track {
     pub fps: f64,
     pub width: u32,
     pub height: u32,
-    /// e.g. `"ert+kalman-pca"` or `"ert-per-frame"`.
+    /// e.g. `"ert+kalman-pca"` (forward filter), `"ert+kalman-pca+rts"` (smoothed) or `"ert-per-frame"`.
     pub method: String,
     /// The landmark and shape models used.
     pub model: String,
@@ -267,6 +343,18 @@ struct State {
     filters: Vec<CvFilter>,
 }
 
+/// One tracked frame's measurement as the filter took it, for the offline smoother: `start` when it
+/// (re)started the filter, the state-space measurement (angle unwrapped next to the filter's) and the
+/// face scale its noise was set at.
+#[derive(Clone, Debug)]
+struct Measured {
+    start: bool,
+    z: Vec<f64>,
+    scale: f64,
+    /// [`Projection::offsets`], flattened `x0 y0 x1 y1 …`.
+    offsets: Vec<f64>,
+}
+
 /// Why a measurement was refused.
 enum Reject {
     Implausible,
@@ -288,6 +376,10 @@ pub struct Tracker {
     /// frames since the last search of the whole eye.
     near_irises: [Option<Point2>; 2],
     since_full_iris_search: usize,
+    /// With [`TrackerConfig::smooth`]: one entry per processed frame, `None` where no filtered shape
+    /// was output; `pending` is the current frame's until it is pushed.
+    history: Vec<Option<Measured>>,
+    pending: Option<Measured>,
 }
 
 /// A tracked iris is searched round its last position ([`crate::iris::locate_iris_near`]); every
@@ -324,6 +416,10 @@ fn pose_coords(p: &Similarity2) -> [f64; 4] {
     [p.tx, p.ty, p.scale().ln(), p.angle()]
 }
 
+fn flat(offsets: &[[f64; 2]]) -> Vec<f64> {
+    offsets.iter().flatten().copied().collect()
+}
+
 fn pose_from(c: &[f64]) -> Similarity2 {
     let s = c[2].exp();
     Similarity2 { a: s * c[3].cos(), b: s * c[3].sin(), tx: c[0], ty: c[1] }
@@ -351,6 +447,8 @@ impl Tracker {
             irises: IrisSmoother::new(iris_filter),
             near_irises: [None, None],
             since_full_iris_search: 0,
+            history: Vec::new(),
+            pending: None,
         }
     }
 
@@ -470,11 +568,112 @@ impl Tracker {
     }
 
     fn start(&mut self, p: &Projection) {
-        let noise = self.noise(p.pose.scale());
         let z = Self::measurement(p);
-        let filters =
-            z.iter().zip(&noise).map(|(&x, &(r2, q))| CvFilter::new(x, r2, (4.0 * q).powi(2) + r2)).collect();
-        self.state = Some(State { filters });
+        self.state = Some(State { filters: self.initial_filters(&z, p.pose.scale()) });
+        if self.config.smooth {
+            self.pending =
+                Some(Measured { start: true, z, scale: p.pose.scale(), offsets: flat(&p.offsets) });
+        }
+    }
+
+    fn initial_filters(&self, z: &[f64], scale: f64) -> Vec<CvFilter> {
+        let noise = self.noise(scale);
+        z.iter().zip(&noise).map(|(&x, &(r2, q))| CvFilter::new(x, r2, (4.0 * q).powi(2) + r2)).collect()
+    }
+
+    /// Forgets the frames recorded for [`Tracker::smooth`] (the next processed frame is its first).
+    pub fn clear_history(&mut self) {
+        self.history.clear();
+        self.pending = None;
+    }
+
+    /// The fixed-interval Rauch–Tung–Striebel smoothing of `frames`, the frames [`Tracker::process`]
+    /// returned (in order) since the last [`Tracker::clear_history`], with [`TrackerConfig::smooth`]
+    /// on: over each run of frames one filter followed (from a (re)start to the next), the recorded
+    /// measurements are filtered forward again — the same constant-velocity model, process noise ×
+    /// [`TrackerConfig::smooth_q`] (pose) and [`TrackerConfig::smooth_q_shape`] (shape), adaptive gate [`TrackerConfig::smooth_adapt_nis`] — and then backward ([`kalman::rts_smooth`]), and
+    /// each frame's landmarks become the smoothed state's shape. Everything else (irises, box,
+    /// confidence) is the forward pass's. Frames without a record are returned unchanged.
+    pub fn smooth(&self, frames: &[TrackFrame]) -> Vec<TrackFrame> {
+        let mut out = frames.to_vec();
+        let n = frames.len().min(self.history.len());
+        let mut i = 0;
+        while i < n {
+            if self.history[i].is_none() {
+                i += 1;
+                continue;
+            }
+            let mut j = i + 1;
+            let across = self.config.smooth_across_restarts;
+            while j < n && self.history[j].as_ref().is_some_and(|m| across || !m.start) {
+                j += 1;
+            }
+            let segment: Vec<&Measured> = self.history[i..j].iter().flatten().collect();
+            let modes = POSE + self.pca.n_modes();
+            for (f, x) in out[i..j].iter_mut().zip(self.smooth_segment(&segment)) {
+                if f.landmarks.is_some() {
+                    let offsets: Vec<[f64; 2]> = x[modes..].chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+                    let pose = pose_from(&x[..POSE]);
+                    f.landmarks = Some(self.pca.reconstruct_with_offsets(&pose, &x[POSE..modes], &offsets));
+                }
+            }
+            i = j;
+        }
+        out
+    }
+
+    /// Smoothed states of one filter run (see [`Tracker::smooth`]).
+    /// The state of each frame is the pose and shape coefficients followed (with
+    /// [`TrackerConfig::smooth_offsets`]) by the flattened out-of-model offsets.
+    fn smooth_segment(&self, segment: &[&Measured]) -> Vec<Vec<f64>> {
+        let Some(first) = segment.first() else {
+            return Vec::new();
+        };
+        let with_offsets = self.config.smooth_offsets;
+        let coords = |m: &Measured| -> Vec<f64> {
+            let mut z = m.z.clone();
+            if with_offsets {
+                z.extend_from_slice(&m.offsets);
+            }
+            z
+        };
+        // The offsets: each normalised point coordinate measured with the shape coefficients' noise
+        // (ERT noise is about isotropic per point), moving like the least-varying mode.
+        let noise = |s: f64| {
+            let mut v = self.noise(s);
+            if with_offsets {
+                let c = &self.config;
+                let q = c.q_shape * self.pca.eigenvalues.last().map_or(0.0, |l| l.sqrt());
+                v.extend(std::iter::repeat_n((c.r_shape.powi(2), q), first.offsets.len()));
+            }
+            v
+        };
+        let z0 = coords(first);
+        let mut filters: Vec<CvFilter> = z0
+            .iter()
+            .zip(noise(first.scale))
+            .map(|(&x, (r2, q))| CvFilter::new(x, r2, (4.0 * q).powi(2) + r2))
+            .collect();
+        let mut steps: Vec<Vec<kalman::FilterStep>> =
+            filters.iter().map(|f| vec![kalman::FilterStep { prior: *f, post: *f }]).collect();
+        for m in &segment[1..] {
+            let (qp, qs) = (self.config.smooth_q, self.config.smooth_q_shape);
+            let q: Vec<f64> = noise(filters[2].x.exp())
+                .iter()
+                .enumerate()
+                .map(|(i, &(_, q))| q * if i < POSE { qp } else { qs })
+                .collect();
+            let r: Vec<f64> = noise(m.scale).iter().map(|&(r2, _)| r2).collect();
+            let z = coords(m);
+            for (((f, q), r2), (z, st)) in filters.iter_mut().zip(q).zip(r).zip(z.iter().zip(&mut steps)) {
+                f.predict(q);
+                let prior = *f;
+                let k = f.update_adaptive(*z, r2, self.config.smooth_adapt_nis);
+                st.push(kalman::FilterStep { prior: prior.inflated(k), post: *f });
+            }
+        }
+        let smoothed: Vec<Vec<CvFilter>> = steps.iter().map(|s| kalman::rts_smooth(s)).collect();
+        (0..segment.len()).map(|t| smoothed.iter().map(|c| c[t].x).collect()).collect()
     }
 
     fn state_shape(&self) -> Option<Vec<Point2>> {
@@ -512,6 +711,10 @@ impl Tracker {
         for ((f, &zi), &(r2, _)) in st.filters.iter_mut().zip(&z).zip(&noise) {
             f.update_adaptive(zi, r2, gate);
         }
+        if self.config.smooth {
+            self.pending =
+                Some(Measured { start: false, z, scale: p.pose.scale(), offsets: flat(&p.offsets) });
+        }
         let c_innov = (1.0 - nis / self.config.nis_gate).clamp(0.0, 1.0) as f32;
         Ok(self.shape_confidence(p).min(c_innov))
     }
@@ -547,7 +750,12 @@ impl Tracker {
         let t = Instant::now();
         let grey = grey_like_dlib(rgb);
         self.stats.grey_time += t.elapsed();
+        self.pending = None;
         let mut out = self.process_shape(rgb, &grey, index, time);
+        if self.config.smooth && self.config.kalman {
+            let m = self.pending.take().filter(|_| out.landmarks.is_some());
+            self.history.push(m);
+        }
         match (&out.landmarks, self.config.irises) {
             (Some(points), true) => {
                 let t = Instant::now();
@@ -671,6 +879,7 @@ impl Tracker {
             }
             None => {
                 self.stats.losses += 1;
+                self.pending = None;
                 self.state = None;
                 self.irises.reset();
                 self.near_irises = [None, None];
@@ -680,8 +889,9 @@ impl Tracker {
         out
     }
 
-    /// Tracks every frame of `reader`; `on_frame` sees each decoded frame and its result (progress,
-    /// overlay). Stops at the first decoding error (returned with the frame number reached).
+    /// Tracks every frame of `reader`; `on_frame` sees each decoded frame and its forward result
+    /// (progress, overlay). With [`TrackerConfig::smooth`] the returned track is the RTS-smoothed one
+    /// ([`Tracker::smooth`]). Stops at the first decoding error (returned with the frame number reached).
     pub fn track_video(
         &mut self,
         reader: &mut VideoReader,
@@ -689,17 +899,23 @@ impl Tracker {
     ) -> Result<Track, TrackError> {
         let info = reader.info().clone();
         let mut frames = Vec::new();
+        self.clear_history();
         for f in reader.by_ref() {
             let f = f.map_err(|e| TrackError::Video { frame: frames.len(), source: e })?;
             let t = self.process(&f.image, f.index, f.time_s);
             on_frame(&f, &t).map_err(|message| TrackError::Output { frame: f.index, message })?;
             frames.push(t);
         }
+        let mut method = self.method().to_string();
+        if self.config.smooth && self.config.kalman {
+            frames = self.smooth(&frames);
+            method.push_str("+rts");
+        }
         Ok(Track {
             fps: info.fps,
             width: info.width,
             height: info.height,
-            method: self.method().to_string(),
+            method,
             model: self.model_name.clone(),
             frames,
         })
@@ -722,6 +938,23 @@ pub enum TrackError {
 fn mean_distance(a: &[Point2], b: &[Point2]) -> f64 {
     a.iter().zip(b).map(|(p, q)| ((p[0] - q[0]) as f64).hypot((p[1] - q[1]) as f64)).sum::<f64>()
         / a.len().max(1) as f64
+}
+
+/// Mean distance of `a`'s landmarks from `reference`'s, frame by frame, in % of the reference's
+/// inter-ocular distance (outer eye corners), over the frames both have; `None` when there are none.
+pub fn mean_distance_pct(a: &[TrackFrame], reference: &[TrackFrame]) -> Option<f64> {
+    let mut sum = 0.0;
+    let mut n = 0;
+    for (a, b) in a.iter().zip(reference) {
+        if let (Some(a), Some(b)) = (&a.landmarks, &b.landmarks) {
+            let d = iod(b);
+            if a.len() == b.len() && d > 1e-6 {
+                sum += mean_distance(a, b) / d;
+                n += 1;
+            }
+        }
+    }
+    (n > 0).then(|| 100.0 * sum / n as f64)
 }
 
 /// Outer-eye-corner distance of a 68-point shape.
