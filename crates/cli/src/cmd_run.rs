@@ -2,15 +2,16 @@
 //! face out — and `mpeg4face demo`, the same on the bundled sample clip.
 //!
 //! Stages, each with its own progress bar and its own time in `summary.json`:
-//! 1. **track** (§III): detection, dlib's ERT and the Kalman-PCA tracker on every frame → `track.json`,
-//!    drawn on the video → `overlay.mp4`;
+//! 1. **track** (§III): detection, dlib's ERT and the Kalman-PCA tracker on every frame, then the
+//!    offline RTS smoother over the whole track (`--no-smooth`: the causal filter's output) →
+//!    `track.json`;
 //! 2. **faps**: with `--camera`, 3-D recovery with a known camera (§III-E: PnP head pose, the subject's
 //!    neutral shape, feature-point displacements over FAPUs); without one, the learned 2-D → FAP mapper
 //!    (§IV) → `anim.fap`, `faps.png`;
 //! 3. **export**: the FAPs on the chosen face model as glTF morph targets → `anim.glb`, and ARKit-52
 //!    blendshape weights → `arkit.csv`;
-//! 4. **render**: the source with its landmarks beside the animated face, frame by frame →
-//!    `side_by_side.mp4`.
+//! 4. **render**: the source with its (smoothed) landmarks → `overlay.mp4`, and beside the animated
+//!    face, frame by frame → `side_by_side.mp4`.
 //!
 //! Frames without a face are marked in `track.json` (`"landmarks": null`), carry no FAP values in
 //! `anim.fap` (an MPEG-4 decoder holds the previous values), get a red border in `side_by_side.mp4` and
@@ -25,7 +26,7 @@ use clap::Args;
 use fba::FapSequence;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use track::tracker::{draw_overlay, Track, TrackFrame, Tracker};
+use track::tracker::{draw_overlay, Track, TrackFrame, Tracker, TrackerConfig};
 use track::video::{OpenOptions, RawSpec, VideoReader, VideoWriter};
 
 use crate::cmd_animate::{data_dir, load_model};
@@ -59,6 +60,11 @@ pub struct RunArgs {
     /// Skip the iris locator: no eyeball FAPs (23–26), about 3× faster tracking.
     #[arg(long)]
     pub no_irises: bool,
+    /// Use the causal (forward) Kalman filter's landmarks. By default a file's track is smoothed
+    /// over the whole clip by the fixed-interval RTS smoother (`mpeg4face track --help`): steadier,
+    /// no lag. Live input (`--live`, `--stdin`) is always causal.
+    #[arg(long)]
+    pub no_smooth: bool,
     /// Height in pixels of the rendered face (and of side_by_side.mp4).
     #[arg(long, default_value_t = 512)]
     pub size: u32,
@@ -257,17 +263,25 @@ pub fn open_video(args: &RunArgs) -> anyhow::Result<(VideoReader, String)> {
     Ok((VideoReader::open_with(v, &opts).map_err(user)?, v.display().to_string()))
 }
 
-/// The Kalman-PCA tracker with the default models, following face number `face`.
+/// The Kalman-PCA tracker with the default models, following face number `face`; causal (each
+/// frame's output final when it is made).
 pub fn new_tracker(face: usize, irises: bool) -> anyhow::Result<Tracker> {
     crate::cmd_track::new_tracker(true, face, irises)
 }
 
-/// Track every frame; a decoding error ends the track at the last good frame with a warning.
+/// The tracker for a whole file: as [`new_tracker`], recording the track for the offline smoother
+/// unless `smooth` is false.
+fn new_file_tracker(face: usize, irises: bool, smooth: bool) -> anyhow::Result<Tracker> {
+    let config = TrackerConfig { face, irises, smooth, ..TrackerConfig::default() };
+    Tracker::with_default_models(config).map_err(|e| user(format!("loading the tracker's models: {e}")))
+}
+
+/// Track every frame, then smooth the track if the tracker was configured to; a decoding error ends
+/// the track at the last good frame with a warning.
 fn track_all(
     reader: &mut VideoReader,
     name: &str,
     tracker: &mut Tracker,
-    mut overlay: Option<&mut VideoWriter>,
     warnings: &mut Vec<String>,
 ) -> anyhow::Result<Track> {
     let info = reader.info().clone();
@@ -281,16 +295,15 @@ fn track_all(
                 break;
             }
         };
-        let t = tracker.process(&f.image, f.index, f.time_s);
-        if let Some(w) = overlay.as_deref_mut() {
-            let mut img = f.image.clone();
-            draw_overlay(&mut img, &t);
-            w.write(&img).map_err(|e| user(format!("overlay.mp4: frame {}: {e}", f.index)))?;
-        }
-        frames.push(t);
+        frames.push(tracker.process(&f.image, f.index, f.time_s));
         pb.inc(1);
     }
     pb.finish_and_clear();
+    let mut method = tracker.method().to_string();
+    if tracker.config.smooth {
+        frames = tracker.smooth(&frames);
+        method.push_str("+rts");
+    }
     warnings.extend(reader.warnings().iter().map(|w| format!("{name}: {w}")));
     if frames.is_empty() {
         return Err(user(format!("{name}: no frame could be decoded")));
@@ -299,7 +312,7 @@ fn track_all(
         fps: info.fps,
         width: info.width,
         height: info.height,
-        method: tracker.method().to_string(),
+        method,
         model: tracker.model().to_string(),
         frames,
     })
@@ -321,7 +334,9 @@ fn red_border(img: &mut image::RgbImage) {
     }
 }
 
-/// Decode the video again and write source-with-landmarks | animated face, frame by frame.
+/// Decode the video again and write the overlay (the source with its landmarks: the final, smoothed
+/// ones exist only once the whole track is in) and source-with-landmarks | animated face, frame by
+/// frame.
 #[allow(clippy::too_many_arguments)]
 fn side_by_side(
     args: &RunArgs,
@@ -329,10 +344,13 @@ fn side_by_side(
     faps: &FapSequence,
     model: &animate::FaceModel,
     engine: &animate::FapEngine,
+    overlay_path: &Path,
     out: &Path,
 ) -> anyhow::Result<StageTime> {
     let t0 = Instant::now();
     let (mut reader, name) = open_video(args)?;
+    let info = reader.info().clone();
+    let mut overlay = VideoWriter::create(overlay_path, info.width, info.height, track.fps).map_err(user)?;
     let size = args.size;
     let opts = animate::RenderOptions { width: size, height: size, ..Default::default() };
     let mut renderer = animate::Renderer::new(opts);
@@ -346,6 +364,7 @@ fn side_by_side(
         let Some(Ok(f)) = reader.next() else { break };
         let mut src = f.image;
         draw_overlay(&mut src, tf);
+        overlay.write(&src).map_err(|e| user(format!("{}: frame {k}: {e}", overlay_path.display())))?;
         let mut src = scale_to_height(&src, size);
         if tf.landmarks.is_none() {
             red_border(&mut src);
@@ -371,6 +390,7 @@ fn side_by_side(
     }
     pb.finish_and_clear();
     let _ = name;
+    overlay.finish().map_err(user)?;
     if let Some(w) = writer {
         w.finish().map_err(user)?;
     }
@@ -396,7 +416,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let path = FapPath::from_args(args.camera.as_deref(), args.mapper.as_deref())?;
     let data = data_dir(&args.data);
     let (model, engine) = load_model(&args.model, &data)?;
-    let mut tracker = new_tracker(args.face, !args.no_irises)?;
+    let mut tracker = new_file_tracker(args.face, !args.no_irises, !args.no_smooth)?;
     let (mut reader, name) = open_video(args)?;
     let info = reader.info().clone();
     let mut warnings = Vec::new();
@@ -404,23 +424,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let mut stages = std::collections::BTreeMap::new();
 
     // 1. track
-    let overlay_path = out.join("overlay.mp4");
-    let mut overlay = if args.no_video {
-        None
-    } else {
-        Some(VideoWriter::create(&overlay_path, info.width, info.height, info.fps).map_err(user)?)
-    };
     let t = Instant::now();
-    let track = track_all(&mut reader, &name, &mut tracker, overlay.as_mut(), &mut warnings)?;
+    let track = track_all(&mut reader, &name, &mut tracker, &mut warnings)?;
     stages.insert("track", StageTime::new(t.elapsed().as_secs_f64(), track.frames.len()));
     let track_path = out.join("track.json");
     let json = serde_json::to_string(&track).context("serialising the track")?;
     fba::write_atomic(&track_path, json.as_bytes()).map_err(user)?;
     outputs.push(track_path.display().to_string());
-    if let Some(w) = overlay {
-        w.finish().map_err(user)?;
-        outputs.push(overlay_path.display().to_string());
-    }
     if track.tracked_frames() == 0 {
         let summary_path = out.join("summary.json");
         let s = serde_json::json!({"video": name, "frames": track.frames.len(), "tracked_frames": 0,
@@ -470,8 +480,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // 4. render
     if !args.no_video {
         let sbs = out.join("side_by_side.mp4");
-        let st = side_by_side(args, &track, &faps, &model, &engine, &sbs)?;
+        let overlay_path = out.join("overlay.mp4");
+        let st = side_by_side(args, &track, &faps, &model, &engine, &overlay_path, &sbs)?;
         stages.insert("render", st);
+        outputs.push(overlay_path.display().to_string());
         outputs.push(sbs.display().to_string());
     }
 
@@ -668,6 +680,7 @@ pub fn run_demo(a: &DemoArgs) -> anyhow::Result<()> {
         neutral: None,
         face: 0,
         no_irises: false,
+        no_smooth: false,
         size: 512,
         no_video: false,
         live: false,

@@ -321,6 +321,7 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
             neutral: Some(0),
             face: 0,
             no_irises: false,
+            no_smooth: false,
             size: 256,
             no_video: a.keep.is_none(),
             live: false,
