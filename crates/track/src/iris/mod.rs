@@ -175,6 +175,7 @@ struct Frame {
 }
 
 impl Frame {
+    #[inline(always)]
     fn to_image(&self, u: f32, v: f32) -> Point2 {
         [self.origin[0] + u * self.ex[0] + v * self.ey[0], self.origin[1] + u * self.ex[1] + v * self.ey[1]]
     }
@@ -185,17 +186,86 @@ impl Frame {
     }
 }
 
-fn bilinear(img: &GrayImage, x: f32, y: f32) -> f32 {
-    let (w, h) = (img.width() as i64, img.height() as i64);
-    let x = x.clamp(0.0, (w - 1) as f32);
-    let y = y.clamp(0.0, (h - 1) as f32);
-    let (x0, y0) = (x.floor() as i64, y.floor() as i64);
-    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-    let g = |xx: i64, yy: i64| img.get_pixel(xx as u32, yy as u32)[0] as f32;
-    let top = g(x0, y0) * (1.0 - fx) + g(x1, y0) * fx;
-    let bot = g(x0, y1) * (1.0 - fx) + g(x1, y1) * fx;
-    top * (1.0 - fy) + bot * fy
+/// The patch's grey levels: each patch pixel the mean of 3×3 bilinear image samples a third of a
+/// patch pixel apart (its footprint).
+fn footprint_patch(grey: &GrayImage, frame: &Frame, pw: usize, ph: usize) -> Vec<f32> {
+    assert!(
+        grey.width() >= 2 && grey.height() >= 2 && grey.width() < 1 << 15 && grey.height() < 1 << 15,
+        "image size for i32 pixel indices"
+    );
+    assert!(frame.origin.iter().chain(&frame.ex).chain(&frame.ey).all(|c| c.is_finite()), "finite frame");
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { footprint_patch_avx2(grey, frame, pw, ph) };
+    }
+    footprint_patch_body(grey, frame, pw, ph)
+}
+
+/// [`footprint_patch`] compiled for AVX2 (the same operations, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn footprint_patch_avx2(grey: &GrayImage, frame: &Frame, pw: usize, ph: usize) -> Vec<f32> {
+    footprint_patch_body(grey, frame, pw, ph)
+}
+
+/// Per lane: the bilinear image sample (coordinates clamped to the image) at
+/// [`Frame::to_image`]`(u + du, v + dv)`, split into vectorisable position and weight steps round the
+/// scalar pixel reads.
+#[inline(always)]
+fn footprint_patch_body(grey: &GrayImage, frame: &Frame, pw: usize, ph: usize) -> Vec<f32> {
+    const SUB: [f32; 3] = [-1.0 / 3.0, 0.0, 1.0 / 3.0];
+    const L: usize = 8;
+    let (wi, hi) = (grey.width() as i32, grey.height() as i32);
+    let (xmax, ymax) = ((wi - 1) as f32, (hi - 1) as f32);
+    let raw = grey.as_raw();
+    let mut pix = vec![0.0f32; pw * ph];
+    for v in 0..ph {
+        for u0 in (0..pw).step_by(L) {
+            let mut acc = [0.0f32; L];
+            for dv in SUB {
+                for du in SUB {
+                    let (mut fx, mut fy) = ([0.0f32; L], [0.0f32; L]);
+                    let (mut i00, mut i10, mut i01, mut i11) = ([0i32; L], [0i32; L], [0i32; L], [0i32; L]);
+                    for k in 0..L {
+                        let p = frame.to_image((u0 + k) as f32 + du, v as f32 + dv);
+                        let x = p[0].clamp(0.0, xmax);
+                        let y = p[1].clamp(0.0, ymax);
+                        // SAFETY: finite (the frame is, checked by the caller) and in 0..=w-1 (0..=h-1)
+                        // after the clamp, so representable; non-negative, so truncation is the floor.
+                        let (x0, y0): (i32, i32) = unsafe { (x.to_int_unchecked(), y.to_int_unchecked()) };
+                        let (x1, y1) = ((x0 + 1).min(wi - 1), (y0 + 1).min(hi - 1));
+                        fx[k] = x - x0 as f32;
+                        fy[k] = y - y0 as f32;
+                        (i00[k], i10[k], i01[k], i11[k]) = (y0 * wi + x0, y0 * wi + x1, y1 * wi + x0, y1 * wi + x1);
+                    }
+                    let (mut g00, mut g10, mut g01, mut g11) = ([0i32; L], [0i32; L], [0i32; L], [0i32; L]);
+                    for k in 0..L {
+                        g00[k] = raw[i00[k] as usize] as i32;
+                        g10[k] = raw[i10[k] as usize] as i32;
+                        g01[k] = raw[i01[k] as usize] as i32;
+                        g11[k] = raw[i11[k] as usize] as i32;
+                    }
+                    for k in 0..L {
+                        let top = g00[k] as f32 * (1.0 - fx[k]) + g10[k] as f32 * fx[k];
+                        let bot = g01[k] as f32 * (1.0 - fx[k]) + g11[k] as f32 * fx[k];
+                        acc[k] += top * (1.0 - fy[k]) + bot * fy[k];
+                    }
+                }
+            }
+            for (k, a) in acc.iter().enumerate().take(pw - u0) {
+                pix[v * pw + u0 + k] = a / 9.0;
+            }
+        }
+    }
+    pix
+}
+
+/// `((min u, max u), (min v, max v))` of a polygon.
+fn bounds(poly: &[[f32; 2]]) -> ((f32, f32), (f32, f32)) {
+    poly.iter().fold(((f32::INFINITY, f32::NEG_INFINITY), (f32::INFINITY, f32::NEG_INFINITY)), |(a, b), p| {
+        ((a.0.min(p[0]), a.1.max(p[0])), (b.0.min(p[1]), b.1.max(p[1])))
+    })
 }
 
 fn inside_polygon(poly: &[[f32; 2]], x: f32, y: f32) -> bool {
@@ -233,25 +303,70 @@ fn signed_distance(poly: &[[f32; 2]], x: f32, y: f32) -> f32 {
 /// ±this distance from the (dilated) lid polygon, so it moves continuously with the landmarks.
 const MASK_SOFTNESS: f32 = 3.0;
 
-/// A float image with a soft mask (weights 0–1), in patch coordinates.
+#[inline(always)]
+fn lanes(img: &[f32], at: usize) -> [f32; LANES] {
+    img[at..at + LANES].try_into().expect("LANES values")
+}
+
+/// Zeros (grey level and mask weight) round the patch, patch pixels left and right, and above and below: every circle the grid search
+/// scores, for any centre on the patch and a row of [`LANES`] centres from there, reads inside the
+/// padded arrays, so the precomputed taps need no bounds checks. Off the patch the mask is zero, as
+/// it is (the lid contour lies well inside) on the patch's border.
+const PAD_X: usize = 32;
+const PAD_Y: usize = 16;
+
+/// A float image with a soft mask (weights 0–1), in patch coordinates, stored with [`PAD_X`] / [`PAD_Y`] zeros on
+/// every side (row length `stride`).
 struct Patch {
     w: usize,
     h: usize,
+    stride: usize,
     pix: Vec<f32>,
     mask: Vec<f32>,
 }
 
 impl Patch {
+    fn padded(w: usize, h: usize, pix: &[f32], mask: &[f32]) -> Patch {
+        let stride = w + 2 * PAD_X;
+        let mut p = Patch { w, h, stride, pix: vec![0.0; stride * (h + 2 * PAD_Y)], mask: vec![] };
+        p.mask = p.pix.clone();
+        for y in 0..h {
+            let at = (y + PAD_Y) * stride + PAD_X;
+            p.pix[at..at + w].copy_from_slice(&pix[y * w..(y + 1) * w]);
+            p.mask[at..at + w].copy_from_slice(&mask[y * w..(y + 1) * w]);
+        }
+        p
+    }
+
+    /// Grey levels and mask weights of one tap for [`LANES`] neighbouring centres, the first at
+    /// padded index `base`.
+    #[inline(always)]
+    fn tap_row(&self, base: usize, t: &Tap) -> ([f32; LANES], [f32; LANES]) {
+        let i = (base as isize + t.dy * self.stride as isize + t.dx) as usize;
+        let j = i + self.stride;
+        let (p, m) = (&self.pix, &self.mask);
+        let (p00, p10, p01, p11) = (lanes(p, i), lanes(p, i + 1), lanes(p, j), lanes(p, j + 1));
+        let (m00, m10, m01, m11) = (lanes(m, i), lanes(m, i + 1), lanes(m, j), lanes(m, j + 1));
+        let (mut gp, mut gm) = ([0.0; LANES], [0.0; LANES]);
+        for k in 0..LANES {
+            gp[k] = t.w[0] * p00[k] + t.w[1] * p10[k] + t.w[2] * p01[k] + t.w[3] * p11[k];
+            gm[k] = t.w[0] * m00[k] + t.w[1] * m10[k] + t.w[2] * m01[k] + t.w[3] * m11[k];
+        }
+        (gp, gm)
+    }
+
     /// Bilinear grey level and mask weight at `(u, v)`; weight 0 off the patch.
+    #[inline(always)]
     fn at(&self, u: f32, v: f32) -> (f32, f32) {
         if !(u >= 0.0 && v >= 0.0 && u <= (self.w - 1) as f32 && v <= (self.h - 1) as f32) {
             return (0.0, 0.0);
         }
-        let (x0, y0) = (u.floor() as usize, v.floor() as usize);
+        // Non-negative here, so truncation is the floor.
+        let (x0, y0) = (u as usize, v as usize);
         let (x1, y1) = ((x0 + 1).min(self.w - 1), (y0 + 1).min(self.h - 1));
         let (fx, fy) = (u - x0 as f32, v - y0 as f32);
         let lerp = |img: &[f32]| {
-            let g = |x: usize, y: usize| img[y * self.w + x];
+            let g = |x: usize, y: usize| img[(y + PAD_Y) * self.stride + x + PAD_X];
             let top = g(x0, y0) * (1.0 - fx) + g(x1, y0) * fx;
             let bot = g(x0, y1) * (1.0 - fx) + g(x1, y1) * fx;
             top * (1.0 - fy) + bot * fy
@@ -322,8 +437,6 @@ struct RingTaps {
     outer: Vec<Tap>,
     /// The centre, then the disc's interior samples, in the order `score` adds them.
     dark: Vec<Tap>,
-    /// Extent of all taps: (min dx, max dx, min dy, max dy).
-    extent: (isize, isize, isize, isize),
 }
 
 impl RingTaps {
@@ -336,52 +449,94 @@ impl RingTaps {
                 dark.push(Tap::at(f * r * c, f * r * s));
             }
         }
-        let all = inner.iter().chain(&outer).chain(&dark);
-        let extent = all.fold((isize::MAX, isize::MIN, isize::MAX, isize::MIN), |e, t| {
-            (e.0.min(t.dx), e.1.max(t.dx), e.2.min(t.dy), e.3.max(t.dy))
-        });
-        RingTaps { inner, outer, dark, extent }
+        // A row of LANES centres from any patch pixel must read inside the padded patch.
+        let (px, py) = (PAD_X as isize, PAD_Y as isize);
+        assert!(inner.iter().chain(&outer).chain(&dark).all(|t| {
+            t.dx >= -px && t.dx + LANES as isize <= px && t.dy >= -py && t.dy + 1 < py
+        }));
+        RingTaps { inner, outer, dark }
     }
 
-    /// The circle's score at integer centre (u, v), or `None` when a tap would leave the patch.
-    fn score(&self, patch: &Patch, u: usize, v: usize, contrast: f32, thr: f32) -> Option<f32> {
-        let (u, v) = (u as isize, v as isize);
-        let (w, h) = (patch.w as isize, patch.h as isize);
-        let (x0, x1, y0, y1) = self.extent;
-        if u + x0 < 0 || u + x1 + 1 > w - 1 || v + y0 < 0 || v + y1 + 1 > h - 1 {
-            return None;
-        }
-        let sample = |t: &Tap| -> (f32, f32) {
-            let i = ((v + t.dy) * w + u + t.dx) as usize;
-            let j = i + patch.w;
-            let p = t.w[0] * patch.pix[i]
-                + t.w[1] * patch.pix[i + 1]
-                + t.w[2] * patch.pix[j]
-                + t.w[3] * patch.pix[j + 1];
-            let m = t.w[0] * patch.mask[i]
-                + t.w[1] * patch.mask[i + 1]
-                + t.w[2] * patch.mask[j]
-                + t.w[3] * patch.mask[j + 1];
-            (p, m)
-        };
-        let (mut step, mut ws) = (0.0, 0.0);
+    /// The scores of the circles centred at `(u0 + k, v)`, `k < LANES` (integer patch pixels, `u0 <
+    /// w`, `v < h`): each lane the same operations in the same order as the others, so the compiler
+    /// runs the lanes as one SIMD vector.
+    #[inline(always)]
+    fn score_row(&self, patch: &Patch, u0: usize, v: usize, contrast: f32, thr: f32) -> [f32; LANES] {
+        let base = (v + PAD_Y) * patch.stride + u0 + PAD_X;
+        let sample = |t: &Tap| patch.tap_row(base, t);
+        let (mut step, mut ws) = ([0.0f32; LANES], [0.0f32; LANES]);
         for (ti, to) in self.inner.iter().zip(&self.outer) {
             let (a, ma) = sample(ti);
             let (b, mb) = sample(to);
-            let wgt = ma * mb;
-            step += wgt * (b - a).clamp(-contrast, contrast);
-            ws += wgt;
+            for k in 0..LANES {
+                let wgt = ma[k] * mb[k];
+                step[k] += wgt * (b[k] - a[k]).clamp(-contrast, contrast);
+                ws[k] += wgt;
+            }
         }
-        let step = step / ws.max(self.inner.len() as f32 / 4.0);
-        let (mut dark, mut wd) = (0.0, 0.0);
+        let (mut dark, mut wd) = ([0.0f32; LANES], [0.0f32; LANES]);
         for t in &self.dark {
             let (p, m) = sample(t);
-            dark += m * (thr - p);
-            wd += m;
+            for k in 0..LANES {
+                dark[k] += m[k] * (thr - p[k]);
+                wd[k] += m[k];
+            }
         }
-        let dark = dark / wd.max(8.0);
-        Some((step + 0.5 * dark) / contrast)
+        let quarter = self.inner.len() as f32 / 4.0;
+        let mut out = [0.0; LANES];
+        for k in 0..LANES {
+            let step = step[k] / ws[k].max(quarter);
+            let dark = dark[k] / wd[k].max(8.0);
+            out[k] = (step + 0.5 * dark) / contrast;
+        }
+        out
     }
+}
+
+/// Circle centres scored at once by [`RingTaps::score_row`].
+const LANES: usize = 16;
+
+/// Scores of every ring of `rings` centred at `(u, v)` for `u` in `ul..=uh` (one row of patch
+/// pixels): `out[ring * n + (u - ul)]`, `n = uh - ul + 1` rounded up to whole [`LANES`].
+#[inline(always)]
+fn score_rows(rings: &[(f32, RingTaps)], patch: &Patch, v: usize, ul: usize, uh: usize, contrast: f32, thr: f32, out: &mut Vec<f32>) -> usize {
+    let n = (uh - ul + 1).div_ceil(LANES) * LANES;
+    out.clear();
+    out.resize(rings.len() * n, 0.0);
+    for (ri, (_, t)) in rings.iter().enumerate() {
+        for c in (0..n).step_by(LANES) {
+            out[ri * n + c..ri * n + c + LANES].copy_from_slice(&t.score_row(patch, ul + c, v, contrast, thr));
+        }
+    }
+    n
+}
+
+/// [`score_rows`] compiled for AVX2 (same operations in the same order, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn score_rows_avx2(rings: &[(f32, RingTaps)], patch: &Patch, v: usize, ul: usize, uh: usize, contrast: f32, thr: f32, out: &mut Vec<f32>) -> usize {
+    score_rows(rings, patch, v, ul, uh, contrast, thr, out)
+}
+
+/// [`score_rows`] compiled for AVX-512 (a row of [`LANES`] centres in one register).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn score_rows_avx512(rings: &[(f32, RingTaps)], patch: &Patch, v: usize, ul: usize, uh: usize, contrast: f32, thr: f32, out: &mut Vec<f32>) -> usize {
+    score_rows(rings, patch, v, ul, uh, contrast, thr, out)
+}
+
+fn score_rows_dispatch(rings: &[(f32, RingTaps)], patch: &Patch, v: usize, ul: usize, uh: usize, contrast: f32, thr: f32, out: &mut Vec<f32>) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512F (checked just above).
+        return unsafe { score_rows_avx512(rings, patch, v, ul, uh, contrast, thr, out) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { score_rows_avx2(rings, patch, v, ul, uh, contrast, thr, out) };
+    }
+    score_rows(rings, patch, v, ul, uh, contrast, thr, out)
 }
 
 /// Edge directions of the circle score and, per radius of the grid search (0.14–0.30 of the eye
@@ -464,6 +619,12 @@ pub fn locate_iris_near(
     let (hu, hv) = (pw as f32 / 2.0, ph as f32 / 2.0);
     let origin = [mid[0] - hu * ex[0] - hv * ey[0], mid[1] - hu * ex[1] - hv * ey[1]];
     let frame = Frame { origin, ex, ey, scale };
+    if !(frame.origin.iter().chain(&frame.ex).chain(&frame.ey).all(|c| c.is_finite()))
+        || grey.width() >= 1 << 15
+        || grey.height() >= 1 << 15
+    {
+        return None;
+    }
     let poly: Vec<[f32; 2]> = eye.iter().map(|&p| frame.to_patch(p)).collect();
     let cx = poly.iter().map(|p| p[0]).sum::<f32>() / 6.0;
     let cy = poly.iter().map(|p| p[1]).sum::<f32>() / 6.0;
@@ -472,19 +633,18 @@ pub fn locate_iris_near(
 
     // Each patch pixel averages its footprint in the image (3×3 bilinear samples a patch pixel
     // apart / 3), so the patch is a continuous function of the landmarks at any eye size.
-    let mut pix = vec![0.0f32; pw * ph];
+    let pix = footprint_patch(grey, &frame, pw, ph);
+    // The mask is 0 wherever the dilated contour is more than its soft edge away (outside its
+    // bounding box grown by more than that): only the pixels near the box need the distance.
     let mut mask = vec![0.0f32; pw * ph];
-    const SUB: [f32; 3] = [-1.0 / 3.0, 0.0, 1.0 / 3.0];
-    for v in 0..ph {
-        for u in 0..pw {
-            let mut acc = 0.0;
-            for dv in SUB {
-                for du in SUB {
-                    let p = frame.to_image(u as f32 + du, v as f32 + dv);
-                    acc += bilinear(grey, p[0], p[1]);
-                }
-            }
-            pix[v * pw + u] = acc / 9.0;
+    let (bu, bv) = bounds(&dilated);
+    let reach = MASK_SOFTNESS + 1.0;
+    let span = |(lo, hi): (f32, f32), n: usize| {
+        ((lo - reach).ceil().max(0.0) as usize, ((hi + reach).floor().max(-1.0) + 1.0).min(n as f32) as usize)
+    };
+    let ((u0, u1), (v0, v1)) = (span(bu, pw), span(bv, ph));
+    for v in v0..v1 {
+        for u in u0..u1 {
             let d = signed_distance(&dilated, u as f32, v as f32);
             mask[v * pw + u] = ((d / MASK_SOFTNESS + 1.0) / 2.0).clamp(0.0, 1.0);
         }
@@ -502,7 +662,7 @@ pub fn locate_iris_near(
         return None;
     }
     let thr = 0.5 * (q10 + q90);
-    let patch = Patch { w: pw, h: ph, pix, mask };
+    let patch = Patch::padded(pw, ph, &pix, &mask);
 
     // The score of a circle: the mean radial step from dark inside to bright outside over the visible
     // part of the circle (weights: the soft mask; eyelids hide the top and bottom of the iris) plus
@@ -539,8 +699,9 @@ pub fn locate_iris_near(
     let (v_lo, v_hi) =
         poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
     // The grid's circles all sample at the same sub-pixel offsets from integer centres, so each
-    // radius's bilinear taps are computed once (`score_tables`); circles whose taps would leave the
-    // patch fall back to `score`. Same function, about 3× faster.
+    // radius's bilinear taps are computed once (`score_tables`), and a row of neighbouring centres
+    // reads neighbouring patch pixels: rows of LANES centres are scored at once, reading the padded
+    // patch without bounds checks. Same function as `score` up to float rounding.
     let grid = |window: Option<[f32; 2]>, step: usize| -> Vec<Circle> {
         let (mut ul, mut uh, mut vl, mut vh) = (u_lo.floor(), u_hi.ceil(), v_lo.floor(), v_hi.ceil());
         if let Some([pu, pv]) = window {
@@ -555,16 +716,22 @@ pub fn locate_iris_near(
         if uh < ul || vh < vl {
             return out;
         }
+        let (u_first, u_last) = (ul.max(0.0) as usize, (uh.max(0.0) as usize).min(pw - 1));
+        if u_last < u_first {
+            return out;
+        }
+        let mut row = Vec::new();
         for v in ((vl.max(0.0) as usize)..=(vh.max(0.0) as usize).min(ph - 1)).step_by(step) {
-            for u in ((ul.max(0.0) as usize)..=(uh.max(0.0) as usize).min(pw - 1)).step_by(step) {
-                let (uf, vf) = (u as f32, v as f32);
-                if signed_distance(&poly, uf, vf) < -1.0 {
-                    continue;
-                }
-                for (r, t) in rings {
-                    let r = *r;
-                    let sc = t.score(&patch, u, v, contrast, thr).unwrap_or_else(|| score(uf, vf, r));
-                    out.push(Circle { score: sc, u: uf, v: vf, r });
+            let vf = v as f32;
+            let centres: Vec<usize> = (u_first..=u_last)
+                .step_by(step)
+                .filter(|&u| signed_distance(&poly, u as f32, vf) >= -1.0)
+                .collect();
+            let (Some(&a), Some(&b)) = (centres.first(), centres.last()) else { continue };
+            let n = score_rows_dispatch(rings, &patch, v, a, b, contrast, thr, &mut row);
+            for u in centres {
+                for (ri, (r, _)) in rings.iter().enumerate() {
+                    out.push(Circle { score: row[ri * n + u - a], u: u as f32, v: vf, r: *r });
                 }
             }
         }
@@ -595,6 +762,9 @@ pub fn locate_iris_near(
     // Pattern search to an eighth of a patch pixel round the best grid point: the local maximum of a
     // continuous score, so the answer moves continuously with the image and the landmarks as long as
     // the same maximum stays the best.
+    // Every circle scored so far scores at most `best`, so scoring one again cannot move the search:
+    // each is scored once.
+    let mut scored: Vec<[u32; 3]> = Vec::with_capacity(256);
     for step in [0.5f32, 0.25, 0.125] {
         for _ in 0..6 {
             let mut moved = false;
@@ -603,6 +773,11 @@ pub fn locate_iris_near(
                 for dv in [-step, 0.0, step] {
                     for du in [-step, 0.0, step] {
                         let (u, v, r) = (here.u + du, here.v + dv, (here.r + dr).clamp(r_min, r_max));
+                        let key = [u.to_bits(), v.to_bits(), r.to_bits()];
+                        if scored.contains(&key) {
+                            continue;
+                        }
+                        scored.push(key);
                         let s = score(u, v, r);
                         if s > best.score {
                             best = Circle { score: s, u, v, r };
@@ -655,3 +830,4 @@ pub fn locate_iris_near(
 
 #[cfg(test)]
 mod tests;
+

@@ -295,3 +295,37 @@ fn absent_when_the_contour_holds_no_iris() {
     }
     assert!(guessed * 10 <= off_eye, "{guessed} of {off_eye} skin-only contours gave an iris");
 }
+
+/// TEMP: dumps outputs (full and windowed search) for comparison across refactors.
+#[test]
+#[ignore = "temp dump"]
+fn dump_outputs() {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let mut rng = synthetic::Rng::new(5);
+    let (mut t_full, mut t_win) = (0.0, 0.0);
+    for seed in 0..300 {
+        let s = render_scene(seed, 0.015);
+        let grey = grey_like_dlib(&s.image);
+        let t = cpu_now();
+        let full = locate_irises(&grey, &s.landmarks, &IrisParams::default());
+        t_full += cpu_now() - t;
+        let near = [0, 1].map(|k| {
+            s.truth[k].map(|t| [t.centre[0] + rng.uniform(-3.0, 3.0), t.centre[1] + rng.uniform(-3.0, 3.0)])
+        });
+        let t = cpu_now();
+        let win = locate_irises_near(&grey, &s.landmarks, &IrisParams::default(), near);
+        t_win += cpu_now() - t;
+        writeln!(out, "{seed} {full:?} {win:?}").unwrap();
+    }
+
+    println!("TIMING full {:.3} ms/face, windowed {:.3} ms/face", t_full * 1e3 / 300.0, t_win * 1e3 / 300.0);
+    std::fs::write(std::env::var("IRIS_DUMP").unwrap(), out).unwrap();
+}
+
+fn cpu_now() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: valid pointer to a timespec.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
