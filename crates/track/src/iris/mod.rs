@@ -280,6 +280,91 @@ fn inside_polygon(poly: &[[f32; 2]], x: f32, y: f32) -> bool {
     inside
 }
 
+/// The soft lid mask of a `pw × ph` patch: weight `(d / MASK_SOFTNESS + 1) / 2` clamped to 0–1, `d`
+/// the signed distance to the (dilated) lid polygon. It is 0 wherever the polygon is more than its
+/// soft edge away (outside its bounding box grown by more than that): only the pixels near the box
+/// need the distance, a row of them at a time.
+fn lid_mask(poly: &[[f32; 2]], pw: usize, ph: usize) -> Vec<f32> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { lid_mask_avx2(poly, pw, ph) };
+    }
+    lid_mask_body(poly, pw, ph)
+}
+
+/// [`lid_mask`] compiled for AVX2 (the same operations, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn lid_mask_avx2(poly: &[[f32; 2]], pw: usize, ph: usize) -> Vec<f32> {
+    lid_mask_body(poly, pw, ph)
+}
+
+#[inline(always)]
+fn lid_mask_body(poly: &[[f32; 2]], pw: usize, ph: usize) -> Vec<f32> {
+    const L: usize = 8;
+    let mut mask = vec![0.0f32; pw * ph];
+    let (bu, bv) = bounds(poly);
+    let reach = MASK_SOFTNESS + 1.0;
+    let span = |(lo, hi): (f32, f32), n: usize| {
+        ((lo - reach).ceil().max(0.0) as usize, ((hi + reach).floor().max(-1.0) + 1.0).min(n as f32) as usize)
+    };
+    let ((u0, u1), (v0, v1)) = (span(bu, pw), span(bv, ph));
+    for v in v0..v1 {
+        for ua in (u0..u1).step_by(L) {
+            let d = signed_distances::<L>(poly, std::array::from_fn(|k| (ua + k) as f32), v as f32);
+            for (k, d) in d.iter().enumerate().take(u1 - ua) {
+                mask[v * pw + ua + k] = ((d / MASK_SOFTNESS + 1.0) / 2.0).clamp(0.0, 1.0);
+            }
+        }
+    }
+    mask
+}
+
+/// [`signed_distance`] at `N` points of a row, lane by lane (the same operations per lane).
+#[inline(always)]
+fn signed_distances<const N: usize>(poly: &[[f32; 2]], xs: [f32; N], y: f32) -> [f32; N] {
+    let n = poly.len();
+    let mut d2 = [f32::INFINITY; N];
+    let mut inside = [false; N];
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+        let len2 = ex * ex + ey * ey;
+        for k in 0..N {
+            let x = xs[k];
+            let t = if len2 > 0.0 { (((x - a[0]) * ex + (y - a[1]) * ey) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let (dx, dy) = (x - a[0] - t * ex, y - a[1] - t * ey);
+            d2[k] = d2[k].min(dx * dx + dy * dy);
+        }
+        // inside_polygon's crossing test, its edge (poly[i], poly[i - 1]).
+        let (a, b) = (poly[i], poly[(i + n - 1) % n]);
+        if (a[1] > y) != (b[1] > y) {
+            let cross = (b[0] - a[0]) * (y - a[1]) / (b[1] - a[1]) + a[0];
+            for k in 0..N {
+                inside[k] ^= xs[k] < cross;
+            }
+        }
+    }
+    std::array::from_fn(|k| if inside[k] { d2[k].sqrt() } else { -d2[k].sqrt() })
+}
+
+/// The centres `u_first, u_first + step, … ≤ u_last` of row `v` inside the polygon or less than a
+/// patch pixel outside it.
+fn inside_row(poly: &[[f32; 2]], v: f32, u_first: usize, u_last: usize, step: usize) -> Vec<usize> {
+    const L: usize = 8;
+    let mut out = Vec::with_capacity(u_last + 1 - u_first);
+    for ua in (u_first..=u_last).step_by(L) {
+        let d = signed_distances::<L>(poly, std::array::from_fn(|k| (ua + k) as f32), v);
+        for (k, d) in d.iter().enumerate().take(u_last + 1 - ua) {
+            if (ua + k - u_first) % step == 0 && *d >= -1.0 {
+                out.push(ua + k);
+            }
+        }
+    }
+    out
+}
+
 /// Distance from `(x, y)` to the polygon's boundary, positive inside, negative outside.
 fn signed_distance(poly: &[[f32; 2]], x: f32, y: f32) -> f32 {
     let n = poly.len();
@@ -353,6 +438,41 @@ impl Patch {
             gm[k] = t.w[0] * m00[k] + t.w[1] * m10[k] + t.w[2] * m01[k] + t.w[3] * m11[k];
         }
         (gp, gm)
+    }
+
+    /// [`at`](Self::at) at `N` points, lane by lane (positions and weights vectorisable round the
+    /// scalar reads).
+    #[inline(always)]
+    fn at_many<const N: usize>(&self, us: &[f32; N], vs: &[f32; N]) -> ([f32; N], [f32; N]) {
+        let (wi, hi) = (self.w as i32, self.h as i32);
+        let (umax, vmax) = ((self.w - 1) as f32, (self.h - 1) as f32);
+        let (mut on, mut fx, mut fy) = ([false; N], [0.0f32; N], [0.0f32; N]);
+        let (mut i00, mut i10, mut i01, mut i11) = ([0i32; N], [0i32; N], [0i32; N], [0i32; N]);
+        let (stride, px, py) = (self.stride as i32, PAD_X as i32, PAD_Y as i32);
+        for k in 0..N {
+            let (u, v) = (us[k], vs[k]);
+            on[k] = u >= 0.0 && v >= 0.0 && u <= umax && v <= vmax;
+            let (u, v) = if on[k] { (u, v) } else { (0.0, 0.0) };
+            // SAFETY: in 0..=w-1 (0..=h-1), so representable; non-negative, so truncation is the floor.
+            let (x0, y0): (i32, i32) = unsafe { (u.to_int_unchecked(), v.to_int_unchecked()) };
+            let (x1, y1) = ((x0 + 1).min(wi - 1), (y0 + 1).min(hi - 1));
+            fx[k] = u - x0 as f32;
+            fy[k] = v - y0 as f32;
+            let row = |y: i32| (y + py) * stride + px;
+            (i00[k], i10[k], i01[k], i11[k]) = (row(y0) + x0, row(y0) + x1, row(y1) + x0, row(y1) + x1);
+        }
+        let lerp = |img: &[f32]| -> [f32; N] {
+            let mut out = [0.0f32; N];
+            for k in 0..N {
+                let (g00, g10, g01, g11) =
+                    (img[i00[k] as usize], img[i10[k] as usize], img[i01[k] as usize], img[i11[k] as usize]);
+                let top = g00 * (1.0 - fx[k]) + g10 * fx[k];
+                let bot = g01 * (1.0 - fx[k]) + g11 * fx[k];
+                out[k] = if on[k] { top * (1.0 - fy[k]) + bot * fy[k] } else { 0.0 };
+            }
+            out
+        };
+        (lerp(&self.pix), lerp(&self.mask))
     }
 
     /// Bilinear grey level and mask weight at `(u, v)`; weight 0 off the patch.
@@ -564,6 +684,61 @@ fn score_tables() -> &'static ScoreTables {
 /// (cos, sin) of the edge directions, and (radius, taps) per grid radius.
 type ScoreTables = (Vec<(f32, f32)>, Vec<(f32, RingTaps)>);
 
+/// The score of the circle centred at `(cu, cv)` (patch pixels) with radius `r`: the mean radial step
+/// from dark inside to bright outside over the visible part of the circle (weights: the soft mask;
+/// eyelids hide the top and bottom of the iris) plus the darkness of the disc, both in units of the eye
+/// region's contrast.
+fn circle_score(patch: &Patch, edge: &[(f32, f32); N_EDGE], cu: f32, cv: f32, r: f32, contrast: f32, thr: f32) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { circle_score_avx2(patch, edge, cu, cv, r, contrast, thr) };
+    }
+    circle_score_body(patch, edge, cu, cv, r, contrast, thr)
+}
+
+/// [`circle_score`] compiled for AVX2 (the same operations, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn circle_score_avx2(patch: &Patch, edge: &[(f32, f32); N_EDGE], cu: f32, cv: f32, r: f32, contrast: f32, thr: f32) -> f32 {
+    circle_score_body(patch, edge, cu, cv, r, contrast, thr)
+}
+
+/// The samples are taken lane-wise ([`Patch::at_many`]); the sums run in sample order.
+#[inline(always)]
+fn circle_score_body(patch: &Patch, edge: &[(f32, f32); N_EDGE], cu: f32, cv: f32, r: f32, contrast: f32, thr: f32) -> f32 {
+    let (ri, ro) = (r - 1.5, r + 1.5);
+    let (a, ma) = patch.at_many(&edge.map(|(c, _)| cu + ri * c), &edge.map(|(_, s)| cv + ri * s));
+    let (b, mb) = patch.at_many(&edge.map(|(c, _)| cu + ro * c), &edge.map(|(_, s)| cv + ro * s));
+    let (mut step, mut ws) = (0.0, 0.0);
+    for k in 0..N_EDGE {
+        let w = ma[k] * mb[k];
+        step += w * (b[k] - a[k]).clamp(-contrast, contrast);
+        ws += w;
+    }
+    // A circle must show at least a quarter of its edge to score fully.
+    let step = step / ws.max(N_EDGE as f32 / 4.0);
+    // The disc's centre, then at every other direction 0.3 and 0.65 of the radius out.
+    let (mut du, mut dv) = ([cu; N_DARK], [cv; N_DARK]);
+    for (k, &(c, s)) in edge.iter().step_by(2).enumerate() {
+        for (j, f) in [0.3f32, 0.65].into_iter().enumerate() {
+            du[1 + 2 * k + j] = cu + f * r * c;
+            dv[1 + 2 * k + j] = cv + f * r * s;
+        }
+    }
+    let (p, m) = patch.at_many(&du, &dv);
+    let (mut dark, mut wd) = (0.0, 0.0);
+    for k in 0..N_DARK {
+        dark += m[k] * (thr - p[k]);
+        wd += m[k];
+    }
+    let dark = dark / wd.max(8.0);
+    (step + 0.5 * dark) / contrast
+}
+
+/// Interior samples of a disc's darkness: its centre and two per other edge direction.
+const N_DARK: usize = 1 + N_EDGE;
+
 /// Directions round a circle at which its edge is sampled.
 const N_EDGE: usize = 32;
 
@@ -636,19 +811,7 @@ pub fn locate_iris_near(
     let pix = footprint_patch(grey, &frame, pw, ph);
     // The mask is 0 wherever the dilated contour is more than its soft edge away (outside its
     // bounding box grown by more than that): only the pixels near the box need the distance.
-    let mut mask = vec![0.0f32; pw * ph];
-    let (bu, bv) = bounds(&dilated);
-    let reach = MASK_SOFTNESS + 1.0;
-    let span = |(lo, hi): (f32, f32), n: usize| {
-        ((lo - reach).ceil().max(0.0) as usize, ((hi + reach).floor().max(-1.0) + 1.0).min(n as f32) as usize)
-    };
-    let ((u0, u1), (v0, v1)) = (span(bu, pw), span(bv, ph));
-    for v in v0..v1 {
-        for u in u0..u1 {
-            let d = signed_distance(&dilated, u as f32, v as f32);
-            mask[v * pw + u] = ((d / MASK_SOFTNESS + 1.0) / 2.0).clamp(0.0, 1.0);
-        }
-    }
+    let mask = lid_mask(&dilated, pw, ph);
     let pix = box_blur(&pix, pw, ph);
     let mut masked: Vec<(f32, f32)> =
         pix.iter().zip(&mask).filter(|(_, &m)| m > 0.0).map(|(&p, &m)| (p, m)).collect();
@@ -668,29 +831,8 @@ pub fn locate_iris_near(
     // part of the circle (weights: the soft mask; eyelids hide the top and bottom of the iris) plus
     // the darkness of the disc, both in units of the eye region's contrast.
     let (angles, rings) = score_tables();
-    let score = |cu: f32, cv: f32, r: f32| -> f32 {
-        let (mut step, mut ws) = (0.0, 0.0);
-        for &(c, s) in angles.iter() {
-            let (a, ma) = patch.at(cu + (r - 1.5) * c, cv + (r - 1.5) * s);
-            let (b, mb) = patch.at(cu + (r + 1.5) * c, cv + (r + 1.5) * s);
-            let w = ma * mb;
-            step += w * (b - a).clamp(-contrast, contrast);
-            ws += w;
-        }
-        // A circle must show at least a quarter of its edge to score fully.
-        let step = step / ws.max(N_EDGE as f32 / 4.0);
-        let (pc, mc) = patch.at(cu, cv);
-        let (mut dark, mut wd) = (mc * (thr - pc), mc);
-        for &(c, s) in angles.iter().step_by(2) {
-            for f in [0.3, 0.65] {
-                let (p, m) = patch.at(cu + f * r * c, cv + f * r * s);
-                dark += m * (thr - p);
-                wd += m;
-            }
-        }
-        let dark = dark / wd.max(8.0);
-        (step + 0.5 * dark) / contrast
-    };
+    let edge: &[(f32, f32); N_EDGE] = angles.as_slice().try_into().expect("N_EDGE directions");
+    let score = |cu: f32, cv: f32, r: f32| circle_score(&patch, edge, cu, cv, r, contrast, thr);
 
     // Exhaustive search: every patch pixel inside the lid polygon (1 px margin), every radius.
     let (r_min, r_max) = GRID_RADII;
@@ -723,10 +865,7 @@ pub fn locate_iris_near(
         let mut row = Vec::new();
         for v in ((vl.max(0.0) as usize)..=(vh.max(0.0) as usize).min(ph - 1)).step_by(step) {
             let vf = v as f32;
-            let centres: Vec<usize> = (u_first..=u_last)
-                .step_by(step)
-                .filter(|&u| signed_distance(&poly, u as f32, vf) >= -1.0)
-                .collect();
+            let centres = inside_row(&poly, vf, u_first, u_last, step);
             let (Some(&a), Some(&b)) = (centres.first(), centres.last()) else { continue };
             let n = score_rows_dispatch(rings, &patch, v, a, b, contrast, thr, &mut row);
             for u in centres {
@@ -830,4 +969,5 @@ pub fn locate_iris_near(
 
 #[cfg(test)]
 mod tests;
+
 
