@@ -139,9 +139,41 @@ pub fn face_box_from_dlib(left: i64, top: i64, right: i64, bottom: i64) -> FaceB
 /// Grey image as dlib sees an RGB image: `(r + g + b) / 3` with integer division.
 pub fn grey_like_dlib(rgb: &RgbImage) -> GrayImage {
     let (w, h) = rgb.dimensions();
-    let data =
-        rgb.as_raw().chunks_exact(3).map(|p| ((p[0] as u32 + p[1] as u32 + p[2] as u32) / 3) as u8).collect();
+    let mut data = vec![0u8; w as usize * h as usize];
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { grey_avx2(rgb.as_raw(), &mut data) };
+        return GrayImage::from_raw(w, h, data).expect("buffer length matches dimensions");
+    }
+    grey_body(rgb.as_raw(), &mut data);
     GrayImage::from_raw(w, h, data).expect("buffer length matches dimensions")
+}
+
+/// [`grey_body`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn grey_avx2(rgb: &[u8], grey: &mut [u8]) {
+    grey_body(rgb, grey)
+}
+
+/// `grey[i] = (r + g + b) / 3` of pixel `i`, 32 pixels per step (the compiler vectorises the
+/// fixed-size inner loop: a 16-bit sum, and division by 3 as a multiply and shift).
+#[inline(always)]
+fn grey_body(rgb: &[u8], grey: &mut [u8]) {
+    const L: usize = 32;
+    let mean = |p: &[u8]| ((p[0] as u16 + p[1] as u16 + p[2] as u16) / 3) as u8;
+    let mut out = grey.chunks_exact_mut(L);
+    let mut inp = rgb.chunks_exact(3 * L);
+    for (o, p) in (&mut out).zip(&mut inp) {
+        let p: &[u8; 3 * L] = p.try_into().expect("3 L bytes");
+        for k in 0..L {
+            o[k] = mean(&p[3 * k..3 * k + 3]);
+        }
+    }
+    for (o, p) in out.into_remainder().iter_mut().zip(inp.remainder().chunks_exact(3)) {
+        *o = mean(p);
+    }
 }
 
 impl ShapePredictor {

@@ -181,6 +181,20 @@ fn face_box_and_dlib_rectangle_convert_both_ways() {
 fn grey_conversion_is_integer_mean() {
     let rgb = RgbImage::from_raw(2, 1, vec![255, 255, 254, 1, 1, 0]).unwrap();
     assert_eq!(grey_like_dlib(&rgb).as_raw(), &vec![254, 0]);
+    // Every channel sum, in an image whose width leaves a remainder after the 32-pixel steps.
+    let pixels: Vec<[u8; 3]> = (0..=765u32)
+        .flat_map(|s| {
+            [
+                [(s / 3) as u8, ((s + 1) / 3) as u8, ((s + 2) / 3) as u8],
+                [(s.min(255)) as u8, (s.saturating_sub(255).min(255)) as u8, s.saturating_sub(510) as u8],
+            ]
+        })
+        .collect();
+    let (w, h) = (pixels.len() as u32 / 2, 2);
+    let rgb = RgbImage::from_raw(w, h, pixels.iter().flatten().copied().collect()).unwrap();
+    let want: Vec<u8> =
+        pixels.iter().map(|p| ((p[0] as u32 + p[1] as u32 + p[2] as u32) / 3) as u8).collect();
+    assert_eq!(grey_like_dlib(&rgb).as_raw(), &want);
 }
 
 fn err_text(m: &Model) -> String {

@@ -237,7 +237,8 @@ fn footprint_patch_body(grey: &GrayImage, frame: &Frame, pw: usize, ph: usize) -
                         let (x1, y1) = ((x0 + 1).min(wi - 1), (y0 + 1).min(hi - 1));
                         fx[k] = x - x0 as f32;
                         fy[k] = y - y0 as f32;
-                        (i00[k], i10[k], i01[k], i11[k]) = (y0 * wi + x0, y0 * wi + x1, y1 * wi + x0, y1 * wi + x1);
+                        (i00[k], i10[k], i01[k], i11[k]) =
+                            (y0 * wi + x0, y0 * wi + x1, y1 * wi + x0, y1 * wi + x1);
                     }
                     let (mut g00, mut g10, mut g01, mut g11) = ([0i32; L], [0i32; L], [0i32; L], [0i32; L]);
                     for k in 0..L {
@@ -333,7 +334,8 @@ fn signed_distances<const N: usize>(poly: &[[f32; 2]], xs: [f32; N], y: f32) -> 
         let len2 = ex * ex + ey * ey;
         for k in 0..N {
             let x = xs[k];
-            let t = if len2 > 0.0 { (((x - a[0]) * ex + (y - a[1]) * ey) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let t =
+                if len2 > 0.0 { (((x - a[0]) * ex + (y - a[1]) * ey) / len2).clamp(0.0, 1.0) } else { 0.0 };
             let (dx, dy) = (x - a[0] - t * ex, y - a[1] - t * ey);
             d2[k] = d2[k].min(dx * dx + dy * dy);
         }
@@ -571,9 +573,11 @@ impl RingTaps {
         }
         // A row of LANES centres from any patch pixel must read inside the padded patch.
         let (px, py) = (PAD_X as isize, PAD_Y as isize);
-        assert!(inner.iter().chain(&outer).chain(&dark).all(|t| {
-            t.dx >= -px && t.dx + LANES as isize <= px && t.dy >= -py && t.dy + 1 < py
-        }));
+        assert!(inner
+            .iter()
+            .chain(&outer)
+            .chain(&dark)
+            .all(|t| { t.dx >= -px && t.dx + LANES as isize <= px && t.dy >= -py && t.dy + 1 < py }));
         RingTaps { inner, outer, dark }
     }
 
@@ -619,13 +623,28 @@ const LANES: usize = 16;
 /// Scores of every ring of `rings` centred at `(u, v)` for `u` in `ul..=uh` (one row of patch
 /// pixels): `out[ring * n + (u - ul)]`, `n = uh - ul + 1` rounded up to whole [`LANES`].
 #[inline(always)]
-fn score_rows(rings: &[(f32, RingTaps)], patch: &Patch, v: usize, ul: usize, uh: usize, contrast: f32, thr: f32, out: &mut Vec<f32>) -> usize {
+fn score_rows(
+    rings: &[(f32, RingTaps)],
+    patch: &Patch,
+    v: usize,
+    ul: usize,
+    uh: usize,
+    contrast: f32,
+    thr: f32,
+    out: &mut Vec<f32>,
+) -> usize {
     let n = (uh - ul + 1).div_ceil(LANES) * LANES;
     out.clear();
     out.resize(rings.len() * n, 0.0);
     for (ri, (_, t)) in rings.iter().enumerate() {
         for c in (0..n).step_by(LANES) {
-            out[ri * n + c..ri * n + c + LANES].copy_from_slice(&t.score_row(patch, ul + c, v, contrast, thr));
+            out[ri * n + c..ri * n + c + LANES].copy_from_slice(&t.score_row(
+                patch,
+                ul + c,
+                v,
+                contrast,
+                thr,
+            ));
         }
     }
     n
@@ -634,18 +653,45 @@ fn score_rows(rings: &[(f32, RingTaps)], patch: &Patch, v: usize, ul: usize, uh:
 /// [`score_rows`] compiled for AVX2 (same operations in the same order, so the same bits).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn score_rows_avx2(rings: &[(f32, RingTaps)], patch: &Patch, v: usize, ul: usize, uh: usize, contrast: f32, thr: f32, out: &mut Vec<f32>) -> usize {
+unsafe fn score_rows_avx2(
+    rings: &[(f32, RingTaps)],
+    patch: &Patch,
+    v: usize,
+    ul: usize,
+    uh: usize,
+    contrast: f32,
+    thr: f32,
+    out: &mut Vec<f32>,
+) -> usize {
     score_rows(rings, patch, v, ul, uh, contrast, thr, out)
 }
 
 /// [`score_rows`] compiled for AVX-512 (a row of [`LANES`] centres in one register).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn score_rows_avx512(rings: &[(f32, RingTaps)], patch: &Patch, v: usize, ul: usize, uh: usize, contrast: f32, thr: f32, out: &mut Vec<f32>) -> usize {
+unsafe fn score_rows_avx512(
+    rings: &[(f32, RingTaps)],
+    patch: &Patch,
+    v: usize,
+    ul: usize,
+    uh: usize,
+    contrast: f32,
+    thr: f32,
+    out: &mut Vec<f32>,
+) -> usize {
     score_rows(rings, patch, v, ul, uh, contrast, thr, out)
 }
 
-fn score_rows_dispatch(rings: &[(f32, RingTaps)], patch: &Patch, v: usize, ul: usize, uh: usize, contrast: f32, thr: f32, out: &mut Vec<f32>) -> usize {
+fn score_rows_dispatch(
+    rings: &[(f32, RingTaps)],
+    patch: &Patch,
+    v: usize,
+    ul: usize,
+    uh: usize,
+    contrast: f32,
+    thr: f32,
+    out: &mut Vec<f32>,
+) -> usize {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU supports AVX-512F (checked just above).
@@ -688,7 +734,15 @@ type ScoreTables = (Vec<(f32, f32)>, Vec<(f32, RingTaps)>);
 /// from dark inside to bright outside over the visible part of the circle (weights: the soft mask;
 /// eyelids hide the top and bottom of the iris) plus the darkness of the disc, both in units of the eye
 /// region's contrast.
-fn circle_score(patch: &Patch, edge: &[(f32, f32); N_EDGE], cu: f32, cv: f32, r: f32, contrast: f32, thr: f32) -> f32 {
+fn circle_score(
+    patch: &Patch,
+    edge: &[(f32, f32); N_EDGE],
+    cu: f32,
+    cv: f32,
+    r: f32,
+    contrast: f32,
+    thr: f32,
+) -> f32 {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
@@ -700,13 +754,29 @@ fn circle_score(patch: &Patch, edge: &[(f32, f32); N_EDGE], cu: f32, cv: f32, r:
 /// [`circle_score`] compiled for AVX2 (the same operations, so the same bits).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn circle_score_avx2(patch: &Patch, edge: &[(f32, f32); N_EDGE], cu: f32, cv: f32, r: f32, contrast: f32, thr: f32) -> f32 {
+unsafe fn circle_score_avx2(
+    patch: &Patch,
+    edge: &[(f32, f32); N_EDGE],
+    cu: f32,
+    cv: f32,
+    r: f32,
+    contrast: f32,
+    thr: f32,
+) -> f32 {
     circle_score_body(patch, edge, cu, cv, r, contrast, thr)
 }
 
 /// The samples are taken lane-wise ([`Patch::at_many`]); the sums run in sample order.
 #[inline(always)]
-fn circle_score_body(patch: &Patch, edge: &[(f32, f32); N_EDGE], cu: f32, cv: f32, r: f32, contrast: f32, thr: f32) -> f32 {
+fn circle_score_body(
+    patch: &Patch,
+    edge: &[(f32, f32); N_EDGE],
+    cu: f32,
+    cv: f32,
+    r: f32,
+    contrast: f32,
+    thr: f32,
+) -> f32 {
     let (ri, ro) = (r - 1.5, r + 1.5);
     let (a, ma) = patch.at_many(&edge.map(|(c, _)| cu + ri * c), &edge.map(|(_, s)| cv + ri * s));
     let (b, mb) = patch.at_many(&edge.map(|(c, _)| cu + ro * c), &edge.map(|(_, s)| cv + ro * s));
@@ -969,5 +1039,3 @@ pub fn locate_iris_near(
 
 #[cfg(test)]
 mod tests;
-
-
