@@ -410,12 +410,25 @@ struct Patch {
     stride: usize,
     pix: Vec<f32>,
     mask: Vec<f32>,
+    /// For the grid every third centre: phase `q` holds the padded columns `3x + q` of `pix` and
+    /// `mask` side by side (row length `phase_stride`), so a row of centres three apart reads
+    /// neighbouring values. Built by [`Patch::build_phases`] when needed.
+    phases: Vec<(Vec<f32>, Vec<f32>)>,
+    phase_stride: usize,
 }
 
 impl Patch {
     fn padded(w: usize, h: usize, pix: &[f32], mask: &[f32]) -> Patch {
         let stride = w + 2 * PAD_X;
-        let mut p = Patch { w, h, stride, pix: vec![0.0; stride * (h + 2 * PAD_Y)], mask: vec![] };
+        let mut p = Patch {
+            w,
+            h,
+            stride,
+            pix: vec![0.0; stride * (h + 2 * PAD_Y)],
+            mask: vec![],
+            phases: vec![],
+            phase_stride: stride.div_ceil(3) + LANES,
+        };
         p.mask = p.pix.clone();
         for y in 0..h {
             let at = (y + PAD_Y) * stride + PAD_X;
@@ -423,6 +436,44 @@ impl Patch {
             p.mask[at..at + w].copy_from_slice(&mask[y * w..(y + 1) * w]);
         }
         p
+    }
+
+    fn build_phases(&mut self) {
+        let rows = self.h + 2 * PAD_Y;
+        let ps = self.phase_stride;
+        self.phases = (0..3)
+            .map(|q| {
+                let (mut p, mut m) = (vec![0.0; rows * ps], vec![0.0; rows * ps]);
+                for y in 0..rows {
+                    for (x, c) in (q..self.stride).step_by(3).enumerate() {
+                        p[y * ps + x] = self.pix[y * self.stride + c];
+                        m[y * ps + x] = self.mask[y * self.stride + c];
+                    }
+                }
+                (p, m)
+            })
+            .collect();
+    }
+
+    /// [`tap_row`](Self::tap_row) for [`LANES`] centres three patch pixels apart, read from the
+    /// [`phases`](Self::phases): the same values, so the same results.
+    #[inline(always)]
+    fn tap_row_every_third(&self, base: usize, t: &Tap) -> ([f32; LANES], [f32; LANES]) {
+        let i = (base as isize + t.dy * self.stride as isize + t.dx) as usize;
+        let (y, x) = (i / self.stride, i % self.stride);
+        let ps = self.phase_stride;
+        let (l, r) = (&self.phases[x % 3], &self.phases[(x + 1) % 3]);
+        let (il, ir) = (y * ps + x / 3, y * ps + (x + 1) / 3);
+        let (p00, p10, p01, p11) =
+            (lanes(&l.0, il), lanes(&r.0, ir), lanes(&l.0, il + ps), lanes(&r.0, ir + ps));
+        let (m00, m10, m01, m11) =
+            (lanes(&l.1, il), lanes(&r.1, ir), lanes(&l.1, il + ps), lanes(&r.1, ir + ps));
+        let (mut gp, mut gm) = ([0.0; LANES], [0.0; LANES]);
+        for k in 0..LANES {
+            gp[k] = t.w[0] * p00[k] + t.w[1] * p10[k] + t.w[2] * p01[k] + t.w[3] * p11[k];
+            gm[k] = t.w[0] * m00[k] + t.w[1] * m10[k] + t.w[2] * m01[k] + t.w[3] * m11[k];
+        }
+        (gp, gm)
     }
 
     /// Grey levels and mask weights of one tap for [`LANES`] neighbouring centres, the first at
@@ -581,13 +632,21 @@ impl RingTaps {
         RingTaps { inner, outer, dark }
     }
 
-    /// The scores of the circles centred at `(u0 + k, v)`, `k < LANES` (integer patch pixels, `u0 <
-    /// w`, `v < h`): each lane the same operations in the same order as the others, so the compiler
+    /// The scores of the circles centred at `(u0 + STEP·k, v)`, `k < LANES`, `STEP` 1 or 3 (integer
+    /// patch pixels, `u0 < w`, `v < h`; for `STEP` 3 the patch's [`Patch::phases`] must be built): each lane the same operations in the same order as the others, so the compiler
     /// runs the lanes as one SIMD vector.
     #[inline(always)]
-    fn score_row(&self, patch: &Patch, u0: usize, v: usize, contrast: f32, thr: f32) -> [f32; LANES] {
+    fn score_row<const STEP: usize>(
+        &self,
+        patch: &Patch,
+        u0: usize,
+        v: usize,
+        contrast: f32,
+        thr: f32,
+    ) -> [f32; LANES] {
         let base = (v + PAD_Y) * patch.stride + u0 + PAD_X;
-        let sample = |t: &Tap| patch.tap_row(base, t);
+        let sample =
+            |t: &Tap| if STEP == 1 { patch.tap_row(base, t) } else { patch.tap_row_every_third(base, t) };
         let (mut step, mut ws) = ([0.0f32; LANES], [0.0f32; LANES]);
         for (ti, to) in self.inner.iter().zip(&self.outer) {
             let (a, ma) = sample(ti);
@@ -620,8 +679,9 @@ impl RingTaps {
 /// Circle centres scored at once by [`RingTaps::score_row`].
 const LANES: usize = 16;
 
-/// Scores of every ring of `rings` centred at `(u, v)` for `u` in `ul..=uh` (one row of patch
-/// pixels): `out[ring * n + (u - ul)]`, `n = uh - ul + 1` rounded up to whole [`LANES`].
+/// Scores of every ring of `rings` centred at `(u, v)` for `u` in `ul, ul + step, … ≤ uh` (one row
+/// of patch pixels, `step` 1 or 3): `out[ring * n + (u - ul) / step]`, `n` the number of centres
+/// rounded up to whole [`LANES`].
 #[inline(always)]
 fn score_rows(
     rings: &[(f32, RingTaps)],
@@ -629,22 +689,22 @@ fn score_rows(
     v: usize,
     ul: usize,
     uh: usize,
+    step: usize,
     contrast: f32,
     thr: f32,
     out: &mut Vec<f32>,
 ) -> usize {
-    let n = (uh - ul + 1).div_ceil(LANES) * LANES;
+    let n = ((uh - ul) / step + 1).div_ceil(LANES) * LANES;
     out.clear();
     out.resize(rings.len() * n, 0.0);
     for (ri, (_, t)) in rings.iter().enumerate() {
         for c in (0..n).step_by(LANES) {
-            out[ri * n + c..ri * n + c + LANES].copy_from_slice(&t.score_row(
-                patch,
-                ul + c,
-                v,
-                contrast,
-                thr,
-            ));
+            let row = if step == 1 {
+                t.score_row::<1>(patch, ul + c, v, contrast, thr)
+            } else {
+                t.score_row::<3>(patch, ul + 3 * c, v, contrast, thr)
+            };
+            out[ri * n + c..ri * n + c + LANES].copy_from_slice(&row);
         }
     }
     n
@@ -659,11 +719,12 @@ unsafe fn score_rows_avx2(
     v: usize,
     ul: usize,
     uh: usize,
+    step: usize,
     contrast: f32,
     thr: f32,
     out: &mut Vec<f32>,
 ) -> usize {
-    score_rows(rings, patch, v, ul, uh, contrast, thr, out)
+    score_rows(rings, patch, v, ul, uh, step, contrast, thr, out)
 }
 
 /// [`score_rows`] compiled for AVX-512 (a row of [`LANES`] centres in one register).
@@ -675,11 +736,12 @@ unsafe fn score_rows_avx512(
     v: usize,
     ul: usize,
     uh: usize,
+    step: usize,
     contrast: f32,
     thr: f32,
     out: &mut Vec<f32>,
 ) -> usize {
-    score_rows(rings, patch, v, ul, uh, contrast, thr, out)
+    score_rows(rings, patch, v, ul, uh, step, contrast, thr, out)
 }
 
 fn score_rows_dispatch(
@@ -688,6 +750,7 @@ fn score_rows_dispatch(
     v: usize,
     ul: usize,
     uh: usize,
+    step: usize,
     contrast: f32,
     thr: f32,
     out: &mut Vec<f32>,
@@ -695,14 +758,14 @@ fn score_rows_dispatch(
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU supports AVX-512F (checked just above).
-        return unsafe { score_rows_avx512(rings, patch, v, ul, uh, contrast, thr, out) };
+        return unsafe { score_rows_avx512(rings, patch, v, ul, uh, step, contrast, thr, out) };
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
-        return unsafe { score_rows_avx2(rings, patch, v, ul, uh, contrast, thr, out) };
+        return unsafe { score_rows_avx2(rings, patch, v, ul, uh, step, contrast, thr, out) };
     }
-    score_rows(rings, patch, v, ul, uh, contrast, thr, out)
+    score_rows(rings, patch, v, ul, uh, step, contrast, thr, out)
 }
 
 /// Edge directions of the circle score and, per radius of the grid search (0.14–0.30 of the eye
@@ -895,7 +958,12 @@ pub fn locate_iris_near(
         return None;
     }
     let thr = 0.5 * (q10 + q90);
-    let patch = Patch::padded(pw, ph, &pix, &mask);
+    let mut patch = Patch::padded(pw, ph, &pix, &mask);
+    if near.is_some() {
+        // the windowed search scores a coarse grid of the whole eye
+        patch.build_phases();
+    }
+    let patch = patch;
 
     // The score of a circle: the mean radial step from dark inside to bright outside over the visible
     // part of the circle (weights: the soft mask; eyelids hide the top and bottom of the iris) plus
@@ -937,10 +1005,10 @@ pub fn locate_iris_near(
             let vf = v as f32;
             let centres = inside_row(&poly, vf, u_first, u_last, step);
             let (Some(&a), Some(&b)) = (centres.first(), centres.last()) else { continue };
-            let n = score_rows_dispatch(rings, &patch, v, a, b, contrast, thr, &mut row);
+            let n = score_rows_dispatch(rings, &patch, v, a, b, step, contrast, thr, &mut row);
             for u in centres {
                 for (ri, (r, _)) in rings.iter().enumerate() {
-                    out.push(Circle { score: row[ri * n + u - a], u: u as f32, v: vf, r: *r });
+                    out.push(Circle { score: row[ri * n + (u - a) / step], u: u as f32, v: vf, r: *r });
                 }
             }
         }

@@ -296,36 +296,46 @@ fn absent_when_the_contour_holds_no_iris() {
     assert!(guessed * 10 <= off_eye, "{guessed} of {off_eye} skin-only contours gave an iris");
 }
 
-/// TEMP: dumps outputs (full and windowed search) for comparison across refactors.
+/// The grid's row scores (a row of centres at once, every centre or every third, from the padded
+/// patch and its phases) equal the circle score at the same centres, up to float rounding, on a
+/// random patch and mask.
 #[test]
-#[ignore = "temp dump"]
-fn dump_outputs() {
-    use std::fmt::Write;
-    let mut out = String::new();
-    let mut rng = synthetic::Rng::new(5);
-    let (mut t_full, mut t_win) = (0.0, 0.0);
-    for seed in 0..300 {
-        let s = render_scene(seed, 0.015);
-        let grey = grey_like_dlib(&s.image);
-        let t = cpu_now();
-        let full = locate_irises(&grey, &s.landmarks, &IrisParams::default());
-        t_full += cpu_now() - t;
-        let near = [0, 1].map(|k| {
-            s.truth[k].map(|t| [t.centre[0] + rng.uniform(-3.0, 3.0), t.centre[1] + rng.uniform(-3.0, 3.0)])
-        });
-        let t = cpu_now();
-        let win = locate_irises_near(&grey, &s.landmarks, &IrisParams::default(), near);
-        t_win += cpu_now() - t;
-        writeln!(out, "{seed} {full:?} {win:?}").unwrap();
+fn row_scores_match_the_circle_score() {
+    let (w, h) = ((PATCH_EYE_WIDTH * 1.5) as usize, (PATCH_EYE_WIDTH * 0.9) as usize);
+    let mut rng = synthetic::Rng::new(3);
+    let pix: Vec<f32> = (0..w * h).map(|_| rng.uniform(0.0, 255.0)).collect();
+    // Zero on the patch's border, as the lid mask is there (the contour lies well inside): off the
+    // patch the circle score reads weight 0, the row scores the zero padding.
+    let mask: Vec<f32> = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let m = rng.uniform(-0.5, 1.5).clamp(0.0, 1.0);
+            if x == 0 || y == 0 || x == w - 1 || y == h - 1 {
+                0.0
+            } else {
+                m
+            }
+        })
+        .collect();
+    let mut patch = Patch::padded(w, h, &pix, &mask);
+    patch.build_phases();
+    let (angles, rings) = score_tables();
+    let edge: &[(f32, f32); N_EDGE] = angles.as_slice().try_into().unwrap();
+    let (contrast, thr) = (90.0, 120.0);
+    let mut row = Vec::new();
+    let mut checked = 0;
+    for v in [0, 7, h / 2, h - 1] {
+        for (ul, uh, step) in [(0, w - 1, 1), (3, w - 2, 3), (w / 2, w / 2 + 5, 1), (1, w - 1, 3)] {
+            let n = score_rows_dispatch(rings, &patch, v, ul, uh, step, contrast, thr, &mut row);
+            for u in (ul..=uh).step_by(step) {
+                for (ri, (r, _)) in rings.iter().enumerate() {
+                    let want = circle_score(&patch, edge, u as f32, v as f32, *r, contrast, thr);
+                    let got = row[ri * n + (u - ul) / step];
+                    assert!((got - want).abs() < 1e-4, "u {u} v {v} r {r}: row {got} circle {want}");
+                    checked += 1;
+                }
+            }
+        }
     }
-
-    println!("TIMING full {:.3} ms/face, windowed {:.3} ms/face", t_full * 1e3 / 300.0, t_win * 1e3 / 300.0);
-    std::fs::write(std::env::var("IRIS_DUMP").unwrap(), out).unwrap();
-}
-
-fn cpu_now() -> f64 {
-    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: valid pointer to a timespec.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
-    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+    assert!(checked > 1000, "{checked}");
 }
