@@ -41,12 +41,19 @@
 //! in blocks with their leaves prefetched, then summed with the shape held in registers (AVX when the
 //! CPU has it), from huge-page-backed storage. `cargo bench -p track --bench ert` reports wall and
 //! thread-CPU time per face and for loading; `bench/dlib_landmark_speed.py` times dlib on the same face.
+//! The evaluation is memory-bound: `perf` puts three quarters of it in the leaf sums, mostly waiting
+//! on the leaf prefetches (≈ 67 500 cache lines per face); summing with AVX-512 (128 floats per
+//! block instead of 64) measured no different (0.38–0.41 ms of thread CPU time per face either way on
+//! the LFPW fixture face, shared machine), so it is not used.
 //!
 //! ## Grey conversion
 //!
 //! The predictor reads grey intensities. dlib, given an RGB image, samples
 //! `get_pixel_intensity(rgb_pixel) = (r + g + b) / 3` (integer division); [`grey_like_dlib`] converts the
-//! same way, so feeding its output reproduces dlib run on the RGB image.
+//! same way, so feeding its output reproduces dlib run on the RGB image. It converts 32 pixels per
+//! vectorised step (16-bit sums, division by 3 as the compiler's multiply and shift; AVX2 when the CPU
+//! has it): 0.39–0.46 ms for a 720×576 frame in `mpeg4face bench track` against 1.2–1.7 ms for the
+//! per-pixel iterator in the same runs (shared machine); every channel sum is tested.
 
 mod dlib_format;
 

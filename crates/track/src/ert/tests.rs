@@ -185,7 +185,7 @@ fn grey_conversion_is_integer_mean() {
     let pixels: Vec<[u8; 3]> = (0..=765u32)
         .flat_map(|s| {
             [
-                [(s / 3) as u8, ((s + 1) / 3) as u8, ((s + 2) / 3) as u8],
+                [(s / 3) as u8, ((s + 1) / 3) as u8, s.div_ceil(3) as u8],
                 [(s.min(255)) as u8, (s.saturating_sub(255).min(255)) as u8, s.saturating_sub(510) as u8],
             ]
         })

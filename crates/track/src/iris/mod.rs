@@ -45,9 +45,9 @@
 //! |---|---|---|---|---|---|
 //! | 0 | 100% → 100% | 1.93% / 1.12% (0.88 px) → 1.10% / 0.60% (0.48 px) | 99.4% → 99.7% | 6.4% → 3.5% | 205 → 205/205 |
 //! | 1.5 (ERT-like) | 100% → 100% | 2.40% / 1.13% (1.10 px) → 1.20% / 0.65% (0.53 px) | 98.1% → 99.6% | 6.7% → 3.9% | 203 → 203/205 |
-//! | 3.0 | 99.4% → 99.3% | 3.19% / 1.40% (1.43 px) → 1.67% / 0.84% (0.76 px) | 96.8% → 98.9% | 7.8% → 5.7% | 135 → 103/205 |
+//! | 3.0 | 99.4% → 99.3% | 3.19% / 1.40% (1.43 px) → 1.64% / 0.84% (0.74 px) | 96.8% → 99.0% | 7.8% → 5.6% | 135 → 103/205 |
 //!
-//! With the tracker's confidence floor (0.15) the open eyes kept are 95.8%, 96.5% and 94.8%, and the
+//! With the tracker's confidence floor (0.15) the open eyes kept are 95.8%, 96.5% and 94.9%, and the
 //! closed eyes rejected 205, 203 and 128 of 205. The wider plausible region (the dilated contour)
 //! lets more noisy closed eyes through at σ = 3% than the old locator did.
 //!
@@ -61,7 +61,7 @@
 //!
 //! | eyes | found | median | 90th percentile | max | under 0.5 px |
 //! |---|---|---|---|---|---|
-//! | synthetic, 300 scenes | 538 → 538 | 1.27 → 0.34 px | 4.31 → 1.26 px | 42.1 → 6.4 px | 11.5% → 69.5% |
+//! | synthetic, 300 scenes | 538 → 538 | 1.27 → 0.34 px | 4.31 → 1.22 px | 42.1 → 6.4 px | 11.5% → 69.7% |
 //! | LFPW train, 200 images (annotated landmarks) | 389 → 384 | 1.91 → 0.88 px | 10.1 → 10.5 px | 79 → 82 px | 2.3% → 34.6% |
 //!
 //! LFPW's eyes are large (often 50–90 px) and sharp: lash lines and lid creases make second dark discs
@@ -69,14 +69,38 @@
 //! filter rides out such frames. Eyes narrower than [`IrisParams::min_eye_width`] (8 px; e.g.
 //! carphone's 176×144 face) are skipped.
 //!
-//! Speed (`mpeg4face bench track liveportrait/d0.mp4 --no-peer`, one pinned core, the previous
-//! build in the same session): 8.0–8.2 ms per face (both eyes) against 1.19–1.20 ms for the previous
-//! locator and 0.39–0.44 ms for the ERT; Kalman tracking with irises 76–79 fps against 336 fps. The
-//! exhaustive search (every centre and radius, ≈ 4000 circles of 97 samples per eye) is the cost;
-//! a 2-pixel radius step is ≈ 1.75× faster with the same stability on the synthetic renders (median /
-//! 90th percentile move 0.32 / 1.15 px on 60 scenes) and a mean centre error of 1.58% instead of
-//! 1.38% on 120; a 2-pixel centre grid is not (90th percentile 2.94 px).
-
+//! **Speed.** The exhaustive search is the cost (≈ 2800 circles of 97 bilinear samples per eye over the
+//! whole eye); it is computed without changing what is computed:
+//! - the grid's circles sample at the same sub-pixel offsets from integer centres, so each radius's
+//!   bilinear taps are built once, and a row of 16 neighbouring centres reads neighbouring patch
+//!   pixels: 16 centres are scored at once, lane by lane the same operations (one SIMD vector;
+//!   AVX-512 or AVX2 chosen at run time), on a patch padded with zeros so no tap needs a bounds check.
+//!   The coarse rival grid of the windowed search (every third centre) reads three column phases of
+//!   the patch, so its rows are vectors too;
+//! - the patch's footprint samples, the lid mask's distances (only within the contour's box plus the
+//!   soft edge: the weight is exactly 0 beyond) and the refinement's circle score run lane by lane;
+//! - the pattern search scores each circle once (a circle already scored cannot beat the best).
+//!
+//! Same results: on 300 synthetic scenes, each searched over the whole eye and round a displaced
+//! window, every centre and radius is bit-identical to the scalar build and one confidence differs
+//! (0.709 → 0.704, float rounding in a rival's score); the synthetic accuracy figures at σ = 0 and 1.5
+//! and the real-clip jitter table (`crates/track/README.md`) are unchanged to the digit, the σ = 3%
+//! row and the stability table moved by a few hundredths (they are the figures above). The one place
+//! the padding can differ is a circle reaching off the patch where the lid mask is not zero on the
+//! patch's border (the contour lies well inside it): it reads grey 0 and weight 0 there instead of
+//! weight 0. Images 32768 pixels or more on a side (beyond the lane code's 32-bit indices) give
+//! `None`. `iris::tests::row_scores_match_the_circle_score` checks the vector rows against the
+//! circle score.
+//!
+//! `mpeg4face bench track carphone720.mp4` (carphone upscaled to 720×576, one pinned core, shared
+//! machine at load 4–5, this build and the previous one alternately, two runs each): irises in Kalman
+//! tracking (each iris searched round its last position, the whole eye every 8th frame or when the
+//! window's best lies on its border — 30% of the windowed calls on this clip) 1.14 / 1.69 ms a frame
+//! for both eyes against 5.68 / 7.53 ms; the whole-eye search 1.16 / 1.46 ms a face against 7.55 /
+//! 13.1 ms. Tracking with irises 316 / 215 fps against dlib re-detecting every 10th frame 144 / 77
+//! fps in the same runs (2.19× / 2.81×; the previous build 0.83× / 0.93×). Per eye, the thread's CPU
+//! time (timers round the stages, carphone tracking) splits about 0.18 ms patch (footprint, mask,
+//! blur, quantiles), 0.24 ms grid and 0.13 ms refinement.
 pub mod synthetic;
 
 use image::GrayImage;
@@ -359,7 +383,7 @@ fn inside_row(poly: &[[f32; 2]], v: f32, u_first: usize, u_last: usize, step: us
     for ua in (u_first..=u_last).step_by(L) {
         let d = signed_distances::<L>(poly, std::array::from_fn(|k| (ua + k) as f32), v);
         for (k, d) in d.iter().enumerate().take(u_last + 1 - ua) {
-            if (ua + k - u_first) % step == 0 && *d >= -1.0 {
+            if (ua + k - u_first).is_multiple_of(step) && *d >= -1.0 {
                 out.push(ua + k);
             }
         }
@@ -679,21 +703,27 @@ impl RingTaps {
 /// Circle centres scored at once by [`RingTaps::score_row`].
 const LANES: usize = 16;
 
-/// Scores of every ring of `rings` centred at `(u, v)` for `u` in `ul, ul + step, … ≤ uh` (one row
-/// of patch pixels, `step` 1 or 3): `out[ring * n + (u - ul) / step]`, `n` the number of centres
-/// rounded up to whole [`LANES`].
+/// Centres `(u, v)` of one grid row: `u` = `first, first + step, … ≤ last`, `step` 1 or 3.
+#[derive(Clone, Copy, Debug)]
+struct Row {
+    v: usize,
+    first: usize,
+    last: usize,
+    step: usize,
+}
+
+/// Scores of every ring of `rings` centred at the row's centres: `out[ring * n + (u - first) /
+/// step]`, `n` the number of centres rounded up to whole [`LANES`].
 #[inline(always)]
 fn score_rows(
     rings: &[(f32, RingTaps)],
     patch: &Patch,
-    v: usize,
-    ul: usize,
-    uh: usize,
-    step: usize,
+    row: Row,
     contrast: f32,
     thr: f32,
     out: &mut Vec<f32>,
 ) -> usize {
+    let Row { v, first: ul, last: uh, step } = row;
     let n = ((uh - ul) / step + 1).div_ceil(LANES) * LANES;
     out.clear();
     out.resize(rings.len() * n, 0.0);
@@ -716,15 +746,12 @@ fn score_rows(
 unsafe fn score_rows_avx2(
     rings: &[(f32, RingTaps)],
     patch: &Patch,
-    v: usize,
-    ul: usize,
-    uh: usize,
-    step: usize,
+    row: Row,
     contrast: f32,
     thr: f32,
     out: &mut Vec<f32>,
 ) -> usize {
-    score_rows(rings, patch, v, ul, uh, step, contrast, thr, out)
+    score_rows(rings, patch, row, contrast, thr, out)
 }
 
 /// [`score_rows`] compiled for AVX-512 (a row of [`LANES`] centres in one register).
@@ -733,24 +760,18 @@ unsafe fn score_rows_avx2(
 unsafe fn score_rows_avx512(
     rings: &[(f32, RingTaps)],
     patch: &Patch,
-    v: usize,
-    ul: usize,
-    uh: usize,
-    step: usize,
+    row: Row,
     contrast: f32,
     thr: f32,
     out: &mut Vec<f32>,
 ) -> usize {
-    score_rows(rings, patch, v, ul, uh, step, contrast, thr, out)
+    score_rows(rings, patch, row, contrast, thr, out)
 }
 
 fn score_rows_dispatch(
     rings: &[(f32, RingTaps)],
     patch: &Patch,
-    v: usize,
-    ul: usize,
-    uh: usize,
-    step: usize,
+    row: Row,
     contrast: f32,
     thr: f32,
     out: &mut Vec<f32>,
@@ -758,14 +779,14 @@ fn score_rows_dispatch(
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU supports AVX-512F (checked just above).
-        return unsafe { score_rows_avx512(rings, patch, v, ul, uh, step, contrast, thr, out) };
+        return unsafe { score_rows_avx512(rings, patch, row, contrast, thr, out) };
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
-        return unsafe { score_rows_avx2(rings, patch, v, ul, uh, step, contrast, thr, out) };
+        return unsafe { score_rows_avx2(rings, patch, row, contrast, thr, out) };
     }
-    score_rows(rings, patch, v, ul, uh, step, contrast, thr, out)
+    score_rows(rings, patch, row, contrast, thr, out)
 }
 
 /// Edge directions of the circle score and, per radius of the grid search (0.14–0.30 of the eye
@@ -902,6 +923,7 @@ const NEAR_WINDOW: f32 = 6.0;
 /// where the iris was in the previous frame) — a fraction of the cost in a tracked video. The rival
 /// for the confidence comes from a coarse grid over the whole eye. If the window's best circle lies
 /// on its border the iris may have left it, and the whole eye is searched as without `near`.
+/// `None` also for images 32768 pixels or more on a side.
 pub fn locate_iris_near(
     grey: &GrayImage,
     eye: &[Point2; 6],
@@ -1005,7 +1027,14 @@ pub fn locate_iris_near(
             let vf = v as f32;
             let centres = inside_row(&poly, vf, u_first, u_last, step);
             let (Some(&a), Some(&b)) = (centres.first(), centres.last()) else { continue };
-            let n = score_rows_dispatch(rings, &patch, v, a, b, step, contrast, thr, &mut row);
+            let n = score_rows_dispatch(
+                rings,
+                &patch,
+                Row { v, first: a, last: b, step },
+                contrast,
+                thr,
+                &mut row,
+            );
             for u in centres {
                 for (ri, (r, _)) in rings.iter().enumerate() {
                     out.push(Circle { score: row[ri * n + (u - a) / step], u: u as f32, v: vf, r: *r });

@@ -326,7 +326,14 @@ fn row_scores_match_the_circle_score() {
     let mut checked = 0;
     for v in [0, 7, h / 2, h - 1] {
         for (ul, uh, step) in [(0, w - 1, 1), (3, w - 2, 3), (w / 2, w / 2 + 5, 1), (1, w - 1, 3)] {
-            let n = score_rows_dispatch(rings, &patch, v, ul, uh, step, contrast, thr, &mut row);
+            let n = score_rows_dispatch(
+                rings,
+                &patch,
+                Row { v, first: ul, last: uh, step },
+                contrast,
+                thr,
+                &mut row,
+            );
             for u in (ul..=uh).step_by(step) {
                 for (ri, (r, _)) in rings.iter().enumerate() {
                     let want = circle_score(&patch, edge, u as f32, v as f32, *r, contrast, thr);
