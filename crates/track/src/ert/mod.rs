@@ -52,7 +52,7 @@
 //! `get_pixel_intensity(rgb_pixel) = (r + g + b) / 3` (integer division); [`grey_like_dlib`] converts the
 //! same way, so feeding its output reproduces dlib run on the RGB image. It converts 32 pixels per
 //! vectorised step (16-bit sums, division by 3 as the compiler's multiply and shift; AVX2 when the CPU
-//! has it): 0.39–0.46 ms for a 720×576 frame in `mpeg4face bench track` against 1.2–1.7 ms for the
+//! has it): 0.24–0.46 ms for a 720×576 frame in `mpeg4face bench track` against 1.0–1.7 ms for the
 //! per-pixel iterator in the same runs (shared machine); every channel sum is tested.
 
 mod dlib_format;

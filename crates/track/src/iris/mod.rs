@@ -93,14 +93,16 @@
 //! circle score.
 //!
 //! `mpeg4face bench track carphone720.mp4` (carphone upscaled to 720×576, one pinned core, shared
-//! machine at load 4–5, this build and the previous one alternately, two runs each): irises in Kalman
-//! tracking (each iris searched round its last position, the whole eye every 8th frame or when the
-//! window's best lies on its border — 30% of the windowed calls on this clip) 1.14 / 1.69 ms a frame
-//! for both eyes against 5.68 / 7.53 ms; the whole-eye search 1.16 / 1.46 ms a face against 7.55 /
-//! 13.1 ms. Tracking with irises 316 / 215 fps against dlib re-detecting every 10th frame 144 / 77
-//! fps in the same runs (2.19× / 2.81×; the previous build 0.83× / 0.93×). Per eye, the thread's CPU
-//! time (timers round the stages, carphone tracking) splits about 0.18 ms patch (footprint, mask,
-//! blur, quantiles), 0.24 ms grid and 0.13 ms refinement.
+//! machine at load 4–6, this build and the previous one alternately, three runs each): irises in
+//! Kalman tracking (each iris searched round its last position, the whole eye every 8th frame or when
+//! the window's best lies on its border — 30% of the windowed calls on this clip) 1.14 / 1.69 / 1.16
+//! ms a frame for both eyes against 5.68 / 7.53 / 7.06 ms; the whole-eye search 1.16 / 1.46 / 1.26 ms
+//! a face against 7.55 / 13.1 / 8.60 ms. Tracking with irises 316 / 215 / 334 fps against dlib
+//! re-detecting every 10th frame 144 / 77 / 133 fps in the same runs (2.19× / 2.81× / 2.51×; the
+//! previous build 0.83× / 0.93× / 0.88×). Per eye, the thread's CPU time (timers round the stages,
+//! carphone tracking) splits about 0.18 ms patch (footprint, mask, blur, quantiles), 0.24 ms grid and
+//! 0.13 ms refinement.
+
 pub mod synthetic;
 
 use image::GrayImage;
