@@ -45,9 +45,9 @@
 //! |---|---|---|---|---|---|
 //! | 0 | 100% → 100% | 1.93% / 1.12% (0.88 px) → 1.10% / 0.60% (0.48 px) | 99.4% → 99.7% | 6.4% → 3.5% | 205 → 205/205 |
 //! | 1.5 (ERT-like) | 100% → 100% | 2.40% / 1.13% (1.10 px) → 1.20% / 0.65% (0.53 px) | 98.1% → 99.6% | 6.7% → 3.9% | 203 → 203/205 |
-//! | 3.0 | 99.4% → 99.3% | 3.19% / 1.40% (1.43 px) → 1.67% / 0.84% (0.76 px) | 96.8% → 98.9% | 7.8% → 5.7% | 135 → 103/205 |
+//! | 3.0 | 99.4% → 99.3% | 3.19% / 1.40% (1.43 px) → 1.64% / 0.84% (0.74 px) | 96.8% → 99.0% | 7.8% → 5.6% | 135 → 103/205 |
 //!
-//! With the tracker's confidence floor (0.15) the open eyes kept are 95.8%, 96.5% and 94.8%, and the
+//! With the tracker's confidence floor (0.15) the open eyes kept are 95.8%, 96.5% and 94.9%, and the
 //! closed eyes rejected 205, 203 and 128 of 205. The wider plausible region (the dilated contour)
 //! lets more noisy closed eyes through at σ = 3% than the old locator did.
 //!
@@ -61,7 +61,7 @@
 //!
 //! | eyes | found | median | 90th percentile | max | under 0.5 px |
 //! |---|---|---|---|---|---|
-//! | synthetic, 300 scenes | 538 → 538 | 1.27 → 0.34 px | 4.31 → 1.26 px | 42.1 → 6.4 px | 11.5% → 69.5% |
+//! | synthetic, 300 scenes | 538 → 538 | 1.27 → 0.34 px | 4.31 → 1.22 px | 42.1 → 6.4 px | 11.5% → 69.7% |
 //! | LFPW train, 200 images (annotated landmarks) | 389 → 384 | 1.91 → 0.88 px | 10.1 → 10.5 px | 79 → 82 px | 2.3% → 34.6% |
 //!
 //! LFPW's eyes are large (often 50–90 px) and sharp: lash lines and lid creases make second dark discs
@@ -69,13 +69,39 @@
 //! filter rides out such frames. Eyes narrower than [`IrisParams::min_eye_width`] (8 px; e.g.
 //! carphone's 176×144 face) are skipped.
 //!
-//! Speed (`mpeg4face bench track liveportrait/d0.mp4 --no-peer`, one pinned core, the previous
-//! build in the same session): 8.0–8.2 ms per face (both eyes) against 1.19–1.20 ms for the previous
-//! locator and 0.39–0.44 ms for the ERT; Kalman tracking with irises 76–79 fps against 336 fps. The
-//! exhaustive search (every centre and radius, ≈ 4000 circles of 97 samples per eye) is the cost;
-//! a 2-pixel radius step is ≈ 1.75× faster with the same stability on the synthetic renders (median /
-//! 90th percentile move 0.32 / 1.15 px on 60 scenes) and a mean centre error of 1.58% instead of
-//! 1.38% on 120; a 2-pixel centre grid is not (90th percentile 2.94 px).
+//! **Speed.** The exhaustive search is the cost (≈ 2800 circles of 97 bilinear samples per eye over the
+//! whole eye); it is computed without changing what is computed:
+//! - the grid's circles sample at the same sub-pixel offsets from integer centres, so each radius's
+//!   bilinear taps are built once, and a row of 16 neighbouring centres reads neighbouring patch
+//!   pixels: 16 centres are scored at once, lane by lane the same operations (one SIMD vector;
+//!   AVX-512 or AVX2 chosen at run time), on a patch padded with zeros so no tap needs a bounds check.
+//!   The coarse rival grid of the windowed search (every third centre) reads three column phases of
+//!   the patch, so its rows are vectors too;
+//! - the patch's footprint samples, the lid mask's distances (only within the contour's box plus the
+//!   soft edge: the weight is exactly 0 beyond) and the refinement's circle score run lane by lane;
+//! - the pattern search scores each circle once (a circle already scored cannot beat the best).
+//!
+//! Same results: on 300 synthetic scenes, each searched over the whole eye and round a displaced
+//! window, every centre and radius is bit-identical to the scalar build and one confidence differs
+//! (0.709 → 0.704, float rounding in a rival's score); the synthetic accuracy figures at σ = 0 and 1.5
+//! and the real-clip jitter table (`crates/track/README.md`) are unchanged to the digit, the σ = 3%
+//! row and the stability table moved by a few hundredths (they are the figures above). The one place
+//! the padding can differ is a circle reaching off the patch where the lid mask is not zero on the
+//! patch's border (the contour lies well inside it): it reads grey 0 and weight 0 there instead of
+//! weight 0. Images 32768 pixels or more on a side (beyond the lane code's 32-bit indices) give
+//! `None`. `iris::tests::row_scores_match_the_circle_score` checks the vector rows against the
+//! circle score.
+//!
+//! `mpeg4face bench track carphone720.mp4` (carphone upscaled to 720×576, one pinned core, shared
+//! machine at load 4–6, this build and the previous one alternately, three runs each): irises in
+//! Kalman tracking (each iris searched round its last position, the whole eye every 8th frame or when
+//! the window's best lies on its border — 30% of the windowed calls on this clip) 1.14 / 1.69 / 1.16
+//! ms a frame for both eyes against 5.68 / 7.53 / 7.06 ms; the whole-eye search 1.16 / 1.46 / 1.26 ms
+//! a face against 7.55 / 13.1 / 8.60 ms. Tracking with irises 316 / 215 / 334 fps against dlib
+//! re-detecting every 10th frame 144 / 77 / 133 fps in the same runs (2.19× / 2.81× / 2.51×; the
+//! previous build 0.83× / 0.93× / 0.88×). Per eye, the thread's CPU time (timers round the stages,
+//! carphone tracking) splits about 0.18 ms patch (footprint, mask, blur, quantiles), 0.24 ms grid and
+//! 0.13 ms refinement.
 
 pub mod synthetic;
 
@@ -175,6 +201,7 @@ struct Frame {
 }
 
 impl Frame {
+    #[inline(always)]
     fn to_image(&self, u: f32, v: f32) -> Point2 {
         [self.origin[0] + u * self.ex[0] + v * self.ey[0], self.origin[1] + u * self.ex[1] + v * self.ey[1]]
     }
@@ -185,17 +212,87 @@ impl Frame {
     }
 }
 
-fn bilinear(img: &GrayImage, x: f32, y: f32) -> f32 {
-    let (w, h) = (img.width() as i64, img.height() as i64);
-    let x = x.clamp(0.0, (w - 1) as f32);
-    let y = y.clamp(0.0, (h - 1) as f32);
-    let (x0, y0) = (x.floor() as i64, y.floor() as i64);
-    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-    let g = |xx: i64, yy: i64| img.get_pixel(xx as u32, yy as u32)[0] as f32;
-    let top = g(x0, y0) * (1.0 - fx) + g(x1, y0) * fx;
-    let bot = g(x0, y1) * (1.0 - fx) + g(x1, y1) * fx;
-    top * (1.0 - fy) + bot * fy
+/// The patch's grey levels: each patch pixel the mean of 3×3 bilinear image samples a third of a
+/// patch pixel apart (its footprint).
+fn footprint_patch(grey: &GrayImage, frame: &Frame, pw: usize, ph: usize) -> Vec<f32> {
+    assert!(
+        grey.width() >= 2 && grey.height() >= 2 && grey.width() < 1 << 15 && grey.height() < 1 << 15,
+        "image size for i32 pixel indices"
+    );
+    assert!(frame.origin.iter().chain(&frame.ex).chain(&frame.ey).all(|c| c.is_finite()), "finite frame");
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { footprint_patch_avx2(grey, frame, pw, ph) };
+    }
+    footprint_patch_body(grey, frame, pw, ph)
+}
+
+/// [`footprint_patch`] compiled for AVX2 (the same operations, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn footprint_patch_avx2(grey: &GrayImage, frame: &Frame, pw: usize, ph: usize) -> Vec<f32> {
+    footprint_patch_body(grey, frame, pw, ph)
+}
+
+/// Per lane: the bilinear image sample (coordinates clamped to the image) at
+/// [`Frame::to_image`]`(u + du, v + dv)`, split into vectorisable position and weight steps round the
+/// scalar pixel reads.
+#[inline(always)]
+fn footprint_patch_body(grey: &GrayImage, frame: &Frame, pw: usize, ph: usize) -> Vec<f32> {
+    const SUB: [f32; 3] = [-1.0 / 3.0, 0.0, 1.0 / 3.0];
+    const L: usize = 8;
+    let (wi, hi) = (grey.width() as i32, grey.height() as i32);
+    let (xmax, ymax) = ((wi - 1) as f32, (hi - 1) as f32);
+    let raw = grey.as_raw();
+    let mut pix = vec![0.0f32; pw * ph];
+    for v in 0..ph {
+        for u0 in (0..pw).step_by(L) {
+            let mut acc = [0.0f32; L];
+            for dv in SUB {
+                for du in SUB {
+                    let (mut fx, mut fy) = ([0.0f32; L], [0.0f32; L]);
+                    let (mut i00, mut i10, mut i01, mut i11) = ([0i32; L], [0i32; L], [0i32; L], [0i32; L]);
+                    for k in 0..L {
+                        let p = frame.to_image((u0 + k) as f32 + du, v as f32 + dv);
+                        let x = p[0].clamp(0.0, xmax);
+                        let y = p[1].clamp(0.0, ymax);
+                        // SAFETY: finite (the frame is, checked by the caller) and in 0..=w-1 (0..=h-1)
+                        // after the clamp, so representable; non-negative, so truncation is the floor.
+                        let (x0, y0): (i32, i32) = unsafe { (x.to_int_unchecked(), y.to_int_unchecked()) };
+                        let (x1, y1) = ((x0 + 1).min(wi - 1), (y0 + 1).min(hi - 1));
+                        fx[k] = x - x0 as f32;
+                        fy[k] = y - y0 as f32;
+                        (i00[k], i10[k], i01[k], i11[k]) =
+                            (y0 * wi + x0, y0 * wi + x1, y1 * wi + x0, y1 * wi + x1);
+                    }
+                    let (mut g00, mut g10, mut g01, mut g11) = ([0i32; L], [0i32; L], [0i32; L], [0i32; L]);
+                    for k in 0..L {
+                        g00[k] = raw[i00[k] as usize] as i32;
+                        g10[k] = raw[i10[k] as usize] as i32;
+                        g01[k] = raw[i01[k] as usize] as i32;
+                        g11[k] = raw[i11[k] as usize] as i32;
+                    }
+                    for k in 0..L {
+                        let top = g00[k] as f32 * (1.0 - fx[k]) + g10[k] as f32 * fx[k];
+                        let bot = g01[k] as f32 * (1.0 - fx[k]) + g11[k] as f32 * fx[k];
+                        acc[k] += top * (1.0 - fy[k]) + bot * fy[k];
+                    }
+                }
+            }
+            for (k, a) in acc.iter().enumerate().take(pw - u0) {
+                pix[v * pw + u0 + k] = a / 9.0;
+            }
+        }
+    }
+    pix
+}
+
+/// `((min u, max u), (min v, max v))` of a polygon.
+fn bounds(poly: &[[f32; 2]]) -> ((f32, f32), (f32, f32)) {
+    poly.iter().fold(((f32::INFINITY, f32::NEG_INFINITY), (f32::INFINITY, f32::NEG_INFINITY)), |(a, b), p| {
+        ((a.0.min(p[0]), a.1.max(p[0])), (b.0.min(p[1]), b.1.max(p[1])))
+    })
 }
 
 fn inside_polygon(poly: &[[f32; 2]], x: f32, y: f32) -> bool {
@@ -208,6 +305,92 @@ fn inside_polygon(poly: &[[f32; 2]], x: f32, y: f32) -> bool {
         }
     }
     inside
+}
+
+/// The soft lid mask of a `pw × ph` patch: weight `(d / MASK_SOFTNESS + 1) / 2` clamped to 0–1, `d`
+/// the signed distance to the (dilated) lid polygon. It is 0 wherever the polygon is more than its
+/// soft edge away (outside its bounding box grown by more than that): only the pixels near the box
+/// need the distance, a row of them at a time.
+fn lid_mask(poly: &[[f32; 2]], pw: usize, ph: usize) -> Vec<f32> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { lid_mask_avx2(poly, pw, ph) };
+    }
+    lid_mask_body(poly, pw, ph)
+}
+
+/// [`lid_mask`] compiled for AVX2 (the same operations, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn lid_mask_avx2(poly: &[[f32; 2]], pw: usize, ph: usize) -> Vec<f32> {
+    lid_mask_body(poly, pw, ph)
+}
+
+#[inline(always)]
+fn lid_mask_body(poly: &[[f32; 2]], pw: usize, ph: usize) -> Vec<f32> {
+    const L: usize = 8;
+    let mut mask = vec![0.0f32; pw * ph];
+    let (bu, bv) = bounds(poly);
+    let reach = MASK_SOFTNESS + 1.0;
+    let span = |(lo, hi): (f32, f32), n: usize| {
+        ((lo - reach).ceil().max(0.0) as usize, ((hi + reach).floor().max(-1.0) + 1.0).min(n as f32) as usize)
+    };
+    let ((u0, u1), (v0, v1)) = (span(bu, pw), span(bv, ph));
+    for v in v0..v1 {
+        for ua in (u0..u1).step_by(L) {
+            let d = signed_distances::<L>(poly, std::array::from_fn(|k| (ua + k) as f32), v as f32);
+            for (k, d) in d.iter().enumerate().take(u1 - ua) {
+                mask[v * pw + ua + k] = ((d / MASK_SOFTNESS + 1.0) / 2.0).clamp(0.0, 1.0);
+            }
+        }
+    }
+    mask
+}
+
+/// [`signed_distance`] at `N` points of a row, lane by lane (the same operations per lane).
+#[inline(always)]
+fn signed_distances<const N: usize>(poly: &[[f32; 2]], xs: [f32; N], y: f32) -> [f32; N] {
+    let n = poly.len();
+    let mut d2 = [f32::INFINITY; N];
+    let mut inside = [false; N];
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+        let len2 = ex * ex + ey * ey;
+        for k in 0..N {
+            let x = xs[k];
+            let t =
+                if len2 > 0.0 { (((x - a[0]) * ex + (y - a[1]) * ey) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let (dx, dy) = (x - a[0] - t * ex, y - a[1] - t * ey);
+            d2[k] = d2[k].min(dx * dx + dy * dy);
+        }
+        // inside_polygon's crossing test, its edge (poly[i], poly[i - 1]).
+        let (a, b) = (poly[i], poly[(i + n - 1) % n]);
+        if (a[1] > y) != (b[1] > y) {
+            let cross = (b[0] - a[0]) * (y - a[1]) / (b[1] - a[1]) + a[0];
+            for k in 0..N {
+                inside[k] ^= xs[k] < cross;
+            }
+        }
+    }
+    std::array::from_fn(|k| if inside[k] { d2[k].sqrt() } else { -d2[k].sqrt() })
+}
+
+/// The centres `u_first, u_first + step, … ≤ u_last` of row `v` inside the polygon or less than a
+/// patch pixel outside it.
+fn inside_row(poly: &[[f32; 2]], v: f32, u_first: usize, u_last: usize, step: usize) -> Vec<usize> {
+    const L: usize = 8;
+    let mut out = Vec::with_capacity(u_last + 1 - u_first);
+    for ua in (u_first..=u_last).step_by(L) {
+        let d = signed_distances::<L>(poly, std::array::from_fn(|k| (ua + k) as f32), v);
+        for (k, d) in d.iter().enumerate().take(u_last + 1 - ua) {
+            if (ua + k - u_first).is_multiple_of(step) && *d >= -1.0 {
+                out.push(ua + k);
+            }
+        }
+    }
+    out
 }
 
 /// Distance from `(x, y)` to the polygon's boundary, positive inside, negative outside.
@@ -233,25 +416,156 @@ fn signed_distance(poly: &[[f32; 2]], x: f32, y: f32) -> f32 {
 /// ±this distance from the (dilated) lid polygon, so it moves continuously with the landmarks.
 const MASK_SOFTNESS: f32 = 3.0;
 
-/// A float image with a soft mask (weights 0–1), in patch coordinates.
+#[inline(always)]
+fn lanes(img: &[f32], at: usize) -> [f32; LANES] {
+    img[at..at + LANES].try_into().expect("LANES values")
+}
+
+/// Zeros (grey level and mask weight) round the patch, patch pixels left and right, and above and below: every circle the grid search
+/// scores, for any centre on the patch and a row of [`LANES`] centres from there, reads inside the
+/// padded arrays, so the precomputed taps need no bounds checks. Off the patch the mask is zero, as
+/// it is (the lid contour lies well inside) on the patch's border.
+const PAD_X: usize = 32;
+const PAD_Y: usize = 16;
+
+/// A float image with a soft mask (weights 0–1), in patch coordinates, stored with [`PAD_X`] / [`PAD_Y`] zeros on
+/// every side (row length `stride`).
 struct Patch {
     w: usize,
     h: usize,
+    stride: usize,
     pix: Vec<f32>,
     mask: Vec<f32>,
+    /// For the grid every third centre: phase `q` holds the padded columns `3x + q` of `pix` and
+    /// `mask` side by side (row length `phase_stride`), so a row of centres three apart reads
+    /// neighbouring values. Built by [`Patch::build_phases`] when needed.
+    phases: Vec<(Vec<f32>, Vec<f32>)>,
+    phase_stride: usize,
 }
 
 impl Patch {
+    fn padded(w: usize, h: usize, pix: &[f32], mask: &[f32]) -> Patch {
+        let stride = w + 2 * PAD_X;
+        let mut p = Patch {
+            w,
+            h,
+            stride,
+            pix: vec![0.0; stride * (h + 2 * PAD_Y)],
+            mask: vec![],
+            phases: vec![],
+            phase_stride: stride.div_ceil(3) + LANES,
+        };
+        p.mask = p.pix.clone();
+        for y in 0..h {
+            let at = (y + PAD_Y) * stride + PAD_X;
+            p.pix[at..at + w].copy_from_slice(&pix[y * w..(y + 1) * w]);
+            p.mask[at..at + w].copy_from_slice(&mask[y * w..(y + 1) * w]);
+        }
+        p
+    }
+
+    fn build_phases(&mut self) {
+        let rows = self.h + 2 * PAD_Y;
+        let ps = self.phase_stride;
+        self.phases = (0..3)
+            .map(|q| {
+                let (mut p, mut m) = (vec![0.0; rows * ps], vec![0.0; rows * ps]);
+                for y in 0..rows {
+                    for (x, c) in (q..self.stride).step_by(3).enumerate() {
+                        p[y * ps + x] = self.pix[y * self.stride + c];
+                        m[y * ps + x] = self.mask[y * self.stride + c];
+                    }
+                }
+                (p, m)
+            })
+            .collect();
+    }
+
+    /// [`tap_row`](Self::tap_row) for [`LANES`] centres three patch pixels apart, read from the
+    /// [`phases`](Self::phases): the same values, so the same results.
+    #[inline(always)]
+    fn tap_row_every_third(&self, base: usize, t: &Tap) -> ([f32; LANES], [f32; LANES]) {
+        let i = (base as isize + t.dy * self.stride as isize + t.dx) as usize;
+        let (y, x) = (i / self.stride, i % self.stride);
+        let ps = self.phase_stride;
+        let (l, r) = (&self.phases[x % 3], &self.phases[(x + 1) % 3]);
+        let (il, ir) = (y * ps + x / 3, y * ps + (x + 1) / 3);
+        let (p00, p10, p01, p11) =
+            (lanes(&l.0, il), lanes(&r.0, ir), lanes(&l.0, il + ps), lanes(&r.0, ir + ps));
+        let (m00, m10, m01, m11) =
+            (lanes(&l.1, il), lanes(&r.1, ir), lanes(&l.1, il + ps), lanes(&r.1, ir + ps));
+        let (mut gp, mut gm) = ([0.0; LANES], [0.0; LANES]);
+        for k in 0..LANES {
+            gp[k] = t.w[0] * p00[k] + t.w[1] * p10[k] + t.w[2] * p01[k] + t.w[3] * p11[k];
+            gm[k] = t.w[0] * m00[k] + t.w[1] * m10[k] + t.w[2] * m01[k] + t.w[3] * m11[k];
+        }
+        (gp, gm)
+    }
+
+    /// Grey levels and mask weights of one tap for [`LANES`] neighbouring centres, the first at
+    /// padded index `base`.
+    #[inline(always)]
+    fn tap_row(&self, base: usize, t: &Tap) -> ([f32; LANES], [f32; LANES]) {
+        let i = (base as isize + t.dy * self.stride as isize + t.dx) as usize;
+        let j = i + self.stride;
+        let (p, m) = (&self.pix, &self.mask);
+        let (p00, p10, p01, p11) = (lanes(p, i), lanes(p, i + 1), lanes(p, j), lanes(p, j + 1));
+        let (m00, m10, m01, m11) = (lanes(m, i), lanes(m, i + 1), lanes(m, j), lanes(m, j + 1));
+        let (mut gp, mut gm) = ([0.0; LANES], [0.0; LANES]);
+        for k in 0..LANES {
+            gp[k] = t.w[0] * p00[k] + t.w[1] * p10[k] + t.w[2] * p01[k] + t.w[3] * p11[k];
+            gm[k] = t.w[0] * m00[k] + t.w[1] * m10[k] + t.w[2] * m01[k] + t.w[3] * m11[k];
+        }
+        (gp, gm)
+    }
+
+    /// [`at`](Self::at) at `N` points, lane by lane (positions and weights vectorisable round the
+    /// scalar reads).
+    #[inline(always)]
+    fn at_many<const N: usize>(&self, us: &[f32; N], vs: &[f32; N]) -> ([f32; N], [f32; N]) {
+        let (wi, hi) = (self.w as i32, self.h as i32);
+        let (umax, vmax) = ((self.w - 1) as f32, (self.h - 1) as f32);
+        let (mut on, mut fx, mut fy) = ([false; N], [0.0f32; N], [0.0f32; N]);
+        let (mut i00, mut i10, mut i01, mut i11) = ([0i32; N], [0i32; N], [0i32; N], [0i32; N]);
+        let (stride, px, py) = (self.stride as i32, PAD_X as i32, PAD_Y as i32);
+        for k in 0..N {
+            let (u, v) = (us[k], vs[k]);
+            on[k] = u >= 0.0 && v >= 0.0 && u <= umax && v <= vmax;
+            let (u, v) = if on[k] { (u, v) } else { (0.0, 0.0) };
+            // SAFETY: in 0..=w-1 (0..=h-1), so representable; non-negative, so truncation is the floor.
+            let (x0, y0): (i32, i32) = unsafe { (u.to_int_unchecked(), v.to_int_unchecked()) };
+            let (x1, y1) = ((x0 + 1).min(wi - 1), (y0 + 1).min(hi - 1));
+            fx[k] = u - x0 as f32;
+            fy[k] = v - y0 as f32;
+            let row = |y: i32| (y + py) * stride + px;
+            (i00[k], i10[k], i01[k], i11[k]) = (row(y0) + x0, row(y0) + x1, row(y1) + x0, row(y1) + x1);
+        }
+        let lerp = |img: &[f32]| -> [f32; N] {
+            let mut out = [0.0f32; N];
+            for k in 0..N {
+                let (g00, g10, g01, g11) =
+                    (img[i00[k] as usize], img[i10[k] as usize], img[i01[k] as usize], img[i11[k] as usize]);
+                let top = g00 * (1.0 - fx[k]) + g10 * fx[k];
+                let bot = g01 * (1.0 - fx[k]) + g11 * fx[k];
+                out[k] = if on[k] { top * (1.0 - fy[k]) + bot * fy[k] } else { 0.0 };
+            }
+            out
+        };
+        (lerp(&self.pix), lerp(&self.mask))
+    }
+
     /// Bilinear grey level and mask weight at `(u, v)`; weight 0 off the patch.
+    #[inline(always)]
     fn at(&self, u: f32, v: f32) -> (f32, f32) {
         if !(u >= 0.0 && v >= 0.0 && u <= (self.w - 1) as f32 && v <= (self.h - 1) as f32) {
             return (0.0, 0.0);
         }
-        let (x0, y0) = (u.floor() as usize, v.floor() as usize);
+        // Non-negative here, so truncation is the floor.
+        let (x0, y0) = (u as usize, v as usize);
         let (x1, y1) = ((x0 + 1).min(self.w - 1), (y0 + 1).min(self.h - 1));
         let (fx, fy) = (u - x0 as f32, v - y0 as f32);
         let lerp = |img: &[f32]| {
-            let g = |x: usize, y: usize| img[y * self.w + x];
+            let g = |x: usize, y: usize| img[(y + PAD_Y) * self.stride + x + PAD_X];
             let top = g(x0, y0) * (1.0 - fx) + g(x1, y0) * fx;
             let bot = g(x0, y1) * (1.0 - fx) + g(x1, y1) * fx;
             top * (1.0 - fy) + bot * fy
@@ -322,8 +636,6 @@ struct RingTaps {
     outer: Vec<Tap>,
     /// The centre, then the disc's interior samples, in the order `score` adds them.
     dark: Vec<Tap>,
-    /// Extent of all taps: (min dx, max dx, min dy, max dy).
-    extent: (isize, isize, isize, isize),
 }
 
 impl RingTaps {
@@ -336,52 +648,147 @@ impl RingTaps {
                 dark.push(Tap::at(f * r * c, f * r * s));
             }
         }
-        let all = inner.iter().chain(&outer).chain(&dark);
-        let extent = all.fold((isize::MAX, isize::MIN, isize::MAX, isize::MIN), |e, t| {
-            (e.0.min(t.dx), e.1.max(t.dx), e.2.min(t.dy), e.3.max(t.dy))
-        });
-        RingTaps { inner, outer, dark, extent }
+        // A row of LANES centres from any patch pixel must read inside the padded patch.
+        let (px, py) = (PAD_X as isize, PAD_Y as isize);
+        assert!(inner
+            .iter()
+            .chain(&outer)
+            .chain(&dark)
+            .all(|t| { t.dx >= -px && t.dx + LANES as isize <= px && t.dy >= -py && t.dy + 1 < py }));
+        RingTaps { inner, outer, dark }
     }
 
-    /// The circle's score at integer centre (u, v), or `None` when a tap would leave the patch.
-    fn score(&self, patch: &Patch, u: usize, v: usize, contrast: f32, thr: f32) -> Option<f32> {
-        let (u, v) = (u as isize, v as isize);
-        let (w, h) = (patch.w as isize, patch.h as isize);
-        let (x0, x1, y0, y1) = self.extent;
-        if u + x0 < 0 || u + x1 + 1 > w - 1 || v + y0 < 0 || v + y1 + 1 > h - 1 {
-            return None;
-        }
-        let sample = |t: &Tap| -> (f32, f32) {
-            let i = ((v + t.dy) * w + u + t.dx) as usize;
-            let j = i + patch.w;
-            let p = t.w[0] * patch.pix[i]
-                + t.w[1] * patch.pix[i + 1]
-                + t.w[2] * patch.pix[j]
-                + t.w[3] * patch.pix[j + 1];
-            let m = t.w[0] * patch.mask[i]
-                + t.w[1] * patch.mask[i + 1]
-                + t.w[2] * patch.mask[j]
-                + t.w[3] * patch.mask[j + 1];
-            (p, m)
-        };
-        let (mut step, mut ws) = (0.0, 0.0);
+    /// The scores of the circles centred at `(u0 + STEP·k, v)`, `k < LANES`, `STEP` 1 or 3 (integer
+    /// patch pixels, `u0 < w`, `v < h`; for `STEP` 3 the patch's [`Patch::phases`] must be built): each lane the same operations in the same order as the others, so the compiler
+    /// runs the lanes as one SIMD vector.
+    #[inline(always)]
+    fn score_row<const STEP: usize>(
+        &self,
+        patch: &Patch,
+        u0: usize,
+        v: usize,
+        contrast: f32,
+        thr: f32,
+    ) -> [f32; LANES] {
+        let base = (v + PAD_Y) * patch.stride + u0 + PAD_X;
+        let sample =
+            |t: &Tap| if STEP == 1 { patch.tap_row(base, t) } else { patch.tap_row_every_third(base, t) };
+        let (mut step, mut ws) = ([0.0f32; LANES], [0.0f32; LANES]);
         for (ti, to) in self.inner.iter().zip(&self.outer) {
             let (a, ma) = sample(ti);
             let (b, mb) = sample(to);
-            let wgt = ma * mb;
-            step += wgt * (b - a).clamp(-contrast, contrast);
-            ws += wgt;
+            for k in 0..LANES {
+                let wgt = ma[k] * mb[k];
+                step[k] += wgt * (b[k] - a[k]).clamp(-contrast, contrast);
+                ws[k] += wgt;
+            }
         }
-        let step = step / ws.max(self.inner.len() as f32 / 4.0);
-        let (mut dark, mut wd) = (0.0, 0.0);
+        let (mut dark, mut wd) = ([0.0f32; LANES], [0.0f32; LANES]);
         for t in &self.dark {
             let (p, m) = sample(t);
-            dark += m * (thr - p);
-            wd += m;
+            for k in 0..LANES {
+                dark[k] += m[k] * (thr - p[k]);
+                wd[k] += m[k];
+            }
         }
-        let dark = dark / wd.max(8.0);
-        Some((step + 0.5 * dark) / contrast)
+        let quarter = self.inner.len() as f32 / 4.0;
+        let mut out = [0.0; LANES];
+        for k in 0..LANES {
+            let step = step[k] / ws[k].max(quarter);
+            let dark = dark[k] / wd[k].max(8.0);
+            out[k] = (step + 0.5 * dark) / contrast;
+        }
+        out
     }
+}
+
+/// Circle centres scored at once by [`RingTaps::score_row`].
+const LANES: usize = 16;
+
+/// Centres `(u, v)` of one grid row: `u` = `first, first + step, … ≤ last`, `step` 1 or 3.
+#[derive(Clone, Copy, Debug)]
+struct Row {
+    v: usize,
+    first: usize,
+    last: usize,
+    step: usize,
+}
+
+/// Scores of every ring of `rings` centred at the row's centres: `out[ring * n + (u - first) /
+/// step]`, `n` the number of centres rounded up to whole [`LANES`].
+#[inline(always)]
+fn score_rows(
+    rings: &[(f32, RingTaps)],
+    patch: &Patch,
+    row: Row,
+    contrast: f32,
+    thr: f32,
+    out: &mut Vec<f32>,
+) -> usize {
+    let Row { v, first: ul, last: uh, step } = row;
+    let n = ((uh - ul) / step + 1).div_ceil(LANES) * LANES;
+    out.clear();
+    out.resize(rings.len() * n, 0.0);
+    for (ri, (_, t)) in rings.iter().enumerate() {
+        for c in (0..n).step_by(LANES) {
+            let row = if step == 1 {
+                t.score_row::<1>(patch, ul + c, v, contrast, thr)
+            } else {
+                t.score_row::<3>(patch, ul + 3 * c, v, contrast, thr)
+            };
+            out[ri * n + c..ri * n + c + LANES].copy_from_slice(&row);
+        }
+    }
+    n
+}
+
+/// [`score_rows`] compiled for AVX2 (same operations in the same order, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn score_rows_avx2(
+    rings: &[(f32, RingTaps)],
+    patch: &Patch,
+    row: Row,
+    contrast: f32,
+    thr: f32,
+    out: &mut Vec<f32>,
+) -> usize {
+    score_rows(rings, patch, row, contrast, thr, out)
+}
+
+/// [`score_rows`] compiled for AVX-512 (a row of [`LANES`] centres in one register).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn score_rows_avx512(
+    rings: &[(f32, RingTaps)],
+    patch: &Patch,
+    row: Row,
+    contrast: f32,
+    thr: f32,
+    out: &mut Vec<f32>,
+) -> usize {
+    score_rows(rings, patch, row, contrast, thr, out)
+}
+
+fn score_rows_dispatch(
+    rings: &[(f32, RingTaps)],
+    patch: &Patch,
+    row: Row,
+    contrast: f32,
+    thr: f32,
+    out: &mut Vec<f32>,
+) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512F (checked just above).
+        return unsafe { score_rows_avx512(rings, patch, row, contrast, thr, out) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { score_rows_avx2(rings, patch, row, contrast, thr, out) };
+    }
+    score_rows(rings, patch, row, contrast, thr, out)
 }
 
 /// Edge directions of the circle score and, per radius of the grid search (0.14–0.30 of the eye
@@ -408,6 +815,85 @@ fn score_tables() -> &'static ScoreTables {
 
 /// (cos, sin) of the edge directions, and (radius, taps) per grid radius.
 type ScoreTables = (Vec<(f32, f32)>, Vec<(f32, RingTaps)>);
+
+/// The score of the circle centred at `(cu, cv)` (patch pixels) with radius `r`: the mean radial step
+/// from dark inside to bright outside over the visible part of the circle (weights: the soft mask;
+/// eyelids hide the top and bottom of the iris) plus the darkness of the disc, both in units of the eye
+/// region's contrast.
+fn circle_score(
+    patch: &Patch,
+    edge: &[(f32, f32); N_EDGE],
+    cu: f32,
+    cv: f32,
+    r: f32,
+    contrast: f32,
+    thr: f32,
+) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { circle_score_avx2(patch, edge, cu, cv, r, contrast, thr) };
+    }
+    circle_score_body(patch, edge, cu, cv, r, contrast, thr)
+}
+
+/// [`circle_score`] compiled for AVX2 (the same operations, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn circle_score_avx2(
+    patch: &Patch,
+    edge: &[(f32, f32); N_EDGE],
+    cu: f32,
+    cv: f32,
+    r: f32,
+    contrast: f32,
+    thr: f32,
+) -> f32 {
+    circle_score_body(patch, edge, cu, cv, r, contrast, thr)
+}
+
+/// The samples are taken lane-wise ([`Patch::at_many`]); the sums run in sample order.
+#[inline(always)]
+fn circle_score_body(
+    patch: &Patch,
+    edge: &[(f32, f32); N_EDGE],
+    cu: f32,
+    cv: f32,
+    r: f32,
+    contrast: f32,
+    thr: f32,
+) -> f32 {
+    let (ri, ro) = (r - 1.5, r + 1.5);
+    let (a, ma) = patch.at_many(&edge.map(|(c, _)| cu + ri * c), &edge.map(|(_, s)| cv + ri * s));
+    let (b, mb) = patch.at_many(&edge.map(|(c, _)| cu + ro * c), &edge.map(|(_, s)| cv + ro * s));
+    let (mut step, mut ws) = (0.0, 0.0);
+    for k in 0..N_EDGE {
+        let w = ma[k] * mb[k];
+        step += w * (b[k] - a[k]).clamp(-contrast, contrast);
+        ws += w;
+    }
+    // A circle must show at least a quarter of its edge to score fully.
+    let step = step / ws.max(N_EDGE as f32 / 4.0);
+    // The disc's centre, then at every other direction 0.3 and 0.65 of the radius out.
+    let (mut du, mut dv) = ([cu; N_DARK], [cv; N_DARK]);
+    for (k, &(c, s)) in edge.iter().step_by(2).enumerate() {
+        for (j, f) in [0.3f32, 0.65].into_iter().enumerate() {
+            du[1 + 2 * k + j] = cu + f * r * c;
+            dv[1 + 2 * k + j] = cv + f * r * s;
+        }
+    }
+    let (p, m) = patch.at_many(&du, &dv);
+    let (mut dark, mut wd) = (0.0, 0.0);
+    for k in 0..N_DARK {
+        dark += m[k] * (thr - p[k]);
+        wd += m[k];
+    }
+    let dark = dark / wd.max(8.0);
+    (step + 0.5 * dark) / contrast
+}
+
+/// Interior samples of a disc's darkness: its centre and two per other edge direction.
+const N_DARK: usize = 1 + N_EDGE;
 
 /// Directions round a circle at which its edge is sampled.
 const N_EDGE: usize = 32;
@@ -439,6 +925,7 @@ const NEAR_WINDOW: f32 = 6.0;
 /// where the iris was in the previous frame) — a fraction of the cost in a tracked video. The rival
 /// for the confidence comes from a coarse grid over the whole eye. If the window's best circle lies
 /// on its border the iris may have left it, and the whole eye is searched as without `near`.
+/// `None` also for images 32768 pixels or more on a side.
 pub fn locate_iris_near(
     grey: &GrayImage,
     eye: &[Point2; 6],
@@ -464,6 +951,12 @@ pub fn locate_iris_near(
     let (hu, hv) = (pw as f32 / 2.0, ph as f32 / 2.0);
     let origin = [mid[0] - hu * ex[0] - hv * ey[0], mid[1] - hu * ex[1] - hv * ey[1]];
     let frame = Frame { origin, ex, ey, scale };
+    if !(frame.origin.iter().chain(&frame.ex).chain(&frame.ey).all(|c| c.is_finite()))
+        || grey.width() >= 1 << 15
+        || grey.height() >= 1 << 15
+    {
+        return None;
+    }
     let poly: Vec<[f32; 2]> = eye.iter().map(|&p| frame.to_patch(p)).collect();
     let cx = poly.iter().map(|p| p[0]).sum::<f32>() / 6.0;
     let cy = poly.iter().map(|p| p[1]).sum::<f32>() / 6.0;
@@ -472,23 +965,10 @@ pub fn locate_iris_near(
 
     // Each patch pixel averages its footprint in the image (3×3 bilinear samples a patch pixel
     // apart / 3), so the patch is a continuous function of the landmarks at any eye size.
-    let mut pix = vec![0.0f32; pw * ph];
-    let mut mask = vec![0.0f32; pw * ph];
-    const SUB: [f32; 3] = [-1.0 / 3.0, 0.0, 1.0 / 3.0];
-    for v in 0..ph {
-        for u in 0..pw {
-            let mut acc = 0.0;
-            for dv in SUB {
-                for du in SUB {
-                    let p = frame.to_image(u as f32 + du, v as f32 + dv);
-                    acc += bilinear(grey, p[0], p[1]);
-                }
-            }
-            pix[v * pw + u] = acc / 9.0;
-            let d = signed_distance(&dilated, u as f32, v as f32);
-            mask[v * pw + u] = ((d / MASK_SOFTNESS + 1.0) / 2.0).clamp(0.0, 1.0);
-        }
-    }
+    let pix = footprint_patch(grey, &frame, pw, ph);
+    // The mask is 0 wherever the dilated contour is more than its soft edge away (outside its
+    // bounding box grown by more than that): only the pixels near the box need the distance.
+    let mask = lid_mask(&dilated, pw, ph);
     let pix = box_blur(&pix, pw, ph);
     let mut masked: Vec<(f32, f32)> =
         pix.iter().zip(&mask).filter(|(_, &m)| m > 0.0).map(|(&p, &m)| (p, m)).collect();
@@ -502,35 +982,19 @@ pub fn locate_iris_near(
         return None;
     }
     let thr = 0.5 * (q10 + q90);
-    let patch = Patch { w: pw, h: ph, pix, mask };
+    let mut patch = Patch::padded(pw, ph, &pix, &mask);
+    if near.is_some() {
+        // the windowed search scores a coarse grid of the whole eye
+        patch.build_phases();
+    }
+    let patch = patch;
 
     // The score of a circle: the mean radial step from dark inside to bright outside over the visible
     // part of the circle (weights: the soft mask; eyelids hide the top and bottom of the iris) plus
     // the darkness of the disc, both in units of the eye region's contrast.
     let (angles, rings) = score_tables();
-    let score = |cu: f32, cv: f32, r: f32| -> f32 {
-        let (mut step, mut ws) = (0.0, 0.0);
-        for &(c, s) in angles.iter() {
-            let (a, ma) = patch.at(cu + (r - 1.5) * c, cv + (r - 1.5) * s);
-            let (b, mb) = patch.at(cu + (r + 1.5) * c, cv + (r + 1.5) * s);
-            let w = ma * mb;
-            step += w * (b - a).clamp(-contrast, contrast);
-            ws += w;
-        }
-        // A circle must show at least a quarter of its edge to score fully.
-        let step = step / ws.max(N_EDGE as f32 / 4.0);
-        let (pc, mc) = patch.at(cu, cv);
-        let (mut dark, mut wd) = (mc * (thr - pc), mc);
-        for &(c, s) in angles.iter().step_by(2) {
-            for f in [0.3, 0.65] {
-                let (p, m) = patch.at(cu + f * r * c, cv + f * r * s);
-                dark += m * (thr - p);
-                wd += m;
-            }
-        }
-        let dark = dark / wd.max(8.0);
-        (step + 0.5 * dark) / contrast
-    };
+    let edge: &[(f32, f32); N_EDGE] = angles.as_slice().try_into().expect("N_EDGE directions");
+    let score = |cu: f32, cv: f32, r: f32| circle_score(&patch, edge, cu, cv, r, contrast, thr);
 
     // Exhaustive search: every patch pixel inside the lid polygon (1 px margin), every radius.
     let (r_min, r_max) = GRID_RADII;
@@ -539,8 +1003,9 @@ pub fn locate_iris_near(
     let (v_lo, v_hi) =
         poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
     // The grid's circles all sample at the same sub-pixel offsets from integer centres, so each
-    // radius's bilinear taps are computed once (`score_tables`); circles whose taps would leave the
-    // patch fall back to `score`. Same function, about 3× faster.
+    // radius's bilinear taps are computed once (`score_tables`), and a row of neighbouring centres
+    // reads neighbouring patch pixels: rows of LANES centres are scored at once, reading the padded
+    // patch without bounds checks. Same function as `score` up to float rounding.
     let grid = |window: Option<[f32; 2]>, step: usize| -> Vec<Circle> {
         let (mut ul, mut uh, mut vl, mut vh) = (u_lo.floor(), u_hi.ceil(), v_lo.floor(), v_hi.ceil());
         if let Some([pu, pv]) = window {
@@ -555,16 +1020,26 @@ pub fn locate_iris_near(
         if uh < ul || vh < vl {
             return out;
         }
+        let (u_first, u_last) = (ul.max(0.0) as usize, (uh.max(0.0) as usize).min(pw - 1));
+        if u_last < u_first {
+            return out;
+        }
+        let mut row = Vec::new();
         for v in ((vl.max(0.0) as usize)..=(vh.max(0.0) as usize).min(ph - 1)).step_by(step) {
-            for u in ((ul.max(0.0) as usize)..=(uh.max(0.0) as usize).min(pw - 1)).step_by(step) {
-                let (uf, vf) = (u as f32, v as f32);
-                if signed_distance(&poly, uf, vf) < -1.0 {
-                    continue;
-                }
-                for (r, t) in rings {
-                    let r = *r;
-                    let sc = t.score(&patch, u, v, contrast, thr).unwrap_or_else(|| score(uf, vf, r));
-                    out.push(Circle { score: sc, u: uf, v: vf, r });
+            let vf = v as f32;
+            let centres = inside_row(&poly, vf, u_first, u_last, step);
+            let (Some(&a), Some(&b)) = (centres.first(), centres.last()) else { continue };
+            let n = score_rows_dispatch(
+                rings,
+                &patch,
+                Row { v, first: a, last: b, step },
+                contrast,
+                thr,
+                &mut row,
+            );
+            for u in centres {
+                for (ri, (r, _)) in rings.iter().enumerate() {
+                    out.push(Circle { score: row[ri * n + (u - a) / step], u: u as f32, v: vf, r: *r });
                 }
             }
         }
@@ -595,6 +1070,9 @@ pub fn locate_iris_near(
     // Pattern search to an eighth of a patch pixel round the best grid point: the local maximum of a
     // continuous score, so the answer moves continuously with the image and the landmarks as long as
     // the same maximum stays the best.
+    // Every circle scored so far scores at most `best`, so scoring one again cannot move the search:
+    // each is scored once.
+    let mut scored: Vec<[u32; 3]> = Vec::with_capacity(256);
     for step in [0.5f32, 0.25, 0.125] {
         for _ in 0..6 {
             let mut moved = false;
@@ -603,6 +1081,11 @@ pub fn locate_iris_near(
                 for dv in [-step, 0.0, step] {
                     for du in [-step, 0.0, step] {
                         let (u, v, r) = (here.u + du, here.v + dv, (here.r + dr).clamp(r_min, r_max));
+                        let key = [u.to_bits(), v.to_bits(), r.to_bits()];
+                        if scored.contains(&key) {
+                            continue;
+                        }
+                        scored.push(key);
                         let s = score(u, v, r);
                         if s > best.score {
                             best = Circle { score: s, u, v, r };

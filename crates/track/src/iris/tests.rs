@@ -295,3 +295,54 @@ fn absent_when_the_contour_holds_no_iris() {
     }
     assert!(guessed * 10 <= off_eye, "{guessed} of {off_eye} skin-only contours gave an iris");
 }
+
+/// The grid's row scores (a row of centres at once, every centre or every third, from the padded
+/// patch and its phases) equal the circle score at the same centres, up to float rounding, on a
+/// random patch and mask.
+#[test]
+fn row_scores_match_the_circle_score() {
+    let (w, h) = ((PATCH_EYE_WIDTH * 1.5) as usize, (PATCH_EYE_WIDTH * 0.9) as usize);
+    let mut rng = synthetic::Rng::new(3);
+    let pix: Vec<f32> = (0..w * h).map(|_| rng.uniform(0.0, 255.0)).collect();
+    // Zero on the patch's border, as the lid mask is there (the contour lies well inside): off the
+    // patch the circle score reads weight 0, the row scores the zero padding.
+    let mask: Vec<f32> = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let m = rng.uniform(-0.5, 1.5).clamp(0.0, 1.0);
+            if x == 0 || y == 0 || x == w - 1 || y == h - 1 {
+                0.0
+            } else {
+                m
+            }
+        })
+        .collect();
+    let mut patch = Patch::padded(w, h, &pix, &mask);
+    patch.build_phases();
+    let (angles, rings) = score_tables();
+    let edge: &[(f32, f32); N_EDGE] = angles.as_slice().try_into().unwrap();
+    let (contrast, thr) = (90.0, 120.0);
+    let mut row = Vec::new();
+    let mut checked = 0;
+    for v in [0, 7, h / 2, h - 1] {
+        for (ul, uh, step) in [(0, w - 1, 1), (3, w - 2, 3), (w / 2, w / 2 + 5, 1), (1, w - 1, 3)] {
+            let n = score_rows_dispatch(
+                rings,
+                &patch,
+                Row { v, first: ul, last: uh, step },
+                contrast,
+                thr,
+                &mut row,
+            );
+            for u in (ul..=uh).step_by(step) {
+                for (ri, (r, _)) in rings.iter().enumerate() {
+                    let want = circle_score(&patch, edge, u as f32, v as f32, *r, contrast, thr);
+                    let got = row[ri * n + (u - ul) / step];
+                    assert!((got - want).abs() < 1e-4, "u {u} v {v} r {r}: row {got} circle {want}");
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 1000, "{checked}");
+}
