@@ -1,26 +1,39 @@
 //! The enhanced active shape model (paper §III-C; Cootes et al. 1995, and the paper's ref. [22], Wang,
 //! Shan, Gao & Cao 2002): a PCA point-distribution model of the 68-point shape plus, for every point and
-//! every pyramid level, a Gaussian model of the grey-level profile across the contour; fitting alternates
-//! a local profile search along each point's normal with a projection onto the shape model, coarse to
-//! fine.
+//! every pyramid level, a Gaussian model of the image round it; fitting alternates a local search of
+//! every point with a projection onto the shape model, coarse to fine.
 //!
 //! The paper's two enhancements, both here:
 //! - **initialisation from the coarse organs**: [`AsmModel::fit_from`] starts from any initial shape —
 //!   the detector box's mean shape ([`AsmModel::fit_in_box`]) or the shape the coarse-to-fine organ
-//!   locator ([`crate::c2f`]) builds from the irises, nose and lips — and [`AsmModel::fit_from`] can hold
-//!   those located organs as anchors (region constraints on the search);
-//! - **edge-based profiles for the face contour**: the 17 jaw points model the profile of the gradient
-//!   magnitude (the contour lies on a strong edge) instead of the normalised grey-level derivative the
-//!   inner points use.
+//!   locator ([`crate::c2f`]) builds from the irises, nose and lips — and can hold those located
+//!   organs as anchors (region constraints on the search);
+//! - **edge-based profiles for the face contour**: the 17 jaw points model the 1-D profile, along the
+//!   contour's normal, of the gradient magnitude (the contour lies on a strong edge).
+//!
+//! And three of the usual ASM refinements, each measured to help (below):
+//! - **2-D profiles for the inner points** (Milborrow & Nicolls 2008): a `(2r + 1)²` patch of the
+//!   grey-level gradient `(gx, gy)`, normalised by its mean magnitude and equalised by `v / (|v| + 1)`,
+//!   with a diagonal Gaussian model, searched over a square of `(2m + 1)²` offsets instead of along the
+//!   normal ([`PatchModel`], `patch_half`); the 1-D grey-level derivative profiles stay in the model;
+//! - a **pose search** before the iterations ([`AsmSearch::pose_search`]): the start shape is shifted,
+//!   scaled and rolled on the coarsest level to where the inner points' profile models match best —
+//!   it removes most of the start's translation error, the largest error of a box start;
+//! - a **weighted shape fit** ([`AsmSearch::contour_weight`]): the contour points weigh 0.2 against
+//!   the inner points' 1, so the contour's unreliable edges do not set the pose.
 //!
 //! Geometry: every face is warped by a similarity to a canonical frame ([`CANON_SIZE`]² pixels, the
 //! mean shape at [`CANON_RADIUS`] pixels RMS radius, about 60 px between the outer eye corners — the
 //! paper's database scale), so profiles are learnt and searched at one scale; pyramid level `l` halves
-//! it `l` times.
+//! it `l` times. Profiles are learnt at the annotated points of that warp (normals from the annotated
+//! shape) and searched in the warp of the start shape (normals from the current shape): the same frame.
 //!
-//! `mpeg4face train-asm DIR -o asm.json` learns a model from `.pts` annotations; the committed
-//! [`DEFAULT_MODEL_JSON`] was learnt on the LFPW train images whose index is not a multiple of 4, so the
-//! other quarter is held out for `eval-landmarks --method asm --holdout 4`.
+//! `mpeg4face train-asm DIR -o asm.json` learns a model from `.pts` annotations (its defaults make the
+//! committed model: 24 modes, 97.2% of the variance; 2 levels; 1-D profiles of 11 samples; 2-D
+//! profiles of 11 × 11; search ±2 level pixels, 10 iterations a level, `b` clamped to ±3√λ); the
+//! committed [`DEFAULT_MODEL_JSON`] was learnt on the LFPW train images whose index is not a multiple
+//! of 4, so the other quarter is held out for `eval-landmarks --method asm --holdout 4`.
+//! `train-asm --report` then prints where the error comes from ([`diagnose`]).
 //!
 //! Measured (`mpeg4face eval-landmarks ../shared/data/landmarks/lfpw-train --holdout 4 --method M`, the
 //! 202 held-out images, detector HOG then SeetaFace, 201 found; NME by the outer eye corners):
@@ -28,15 +41,38 @@
 //! | method | NME68 mean / median | NME51 | failures > 8% | E (px, IOD ≈ 102 px) |
 //! |---|---|---|---|---|
 //! | ERT (dlib's model) | 2.87% / 2.53% | 2.35% | 1.0% | 2.89 |
-//! | mean shape in the box (no search) | 16.58% / 15.74% | — | — | — |
-//! | this ASM (profiles of 17 samples, 3 levels) | 12.18% / 10.81% | 8.93% | 75.1% | 12.19 |
-//! | the same with profiles of 9 samples | 14.52% / 12.67% | 10.89% | 93.0% | 14.54 |
-//! | coarse-to-fine + ASM ([`crate::c2f`]) | 24.32% / 16.30% | 19.53% | 77.1% | 23.96 |
+//! | this ASM from the box | 10.81% / 9.13% | 7.83% | 61.2% | 10.91 |
+//! | coarse-to-fine + ASM ([`crate::c2f`]) | 10.60% / 8.70% | 7.67% | 58.7% | 10.71 |
+//! | before: ASM (1-D profiles of 17 samples, 3 levels, no pose search) | 12.18% / 10.81% | 8.93% | 75.1% | 12.19 |
+//! | before: coarse-to-fine + that ASM | 24.32% / 16.30% | 19.53% | 77.1% | 23.96 |
 //!
-//! The ASM improves on its start but stays far from the ERT and from the paper's figure (E = 2.59 px at
-//! ~60 px eye distance, ≈ 4.3%, on their own 300-face database with 103 points, leave-one-out): its
-//! profile search from a detector box converges only part of the way. (dlib's ERT was trained on
-//! 300-W, which includes LFPW train, so its figure here is not held out.)
+//! Where the error comes from (`train-asm --report`, the same 202 faces boxed by the dlib-convention
+//! box of their annotation; mean point error in % of the outer-eye-corner distance):
+//!
+//! | start → after the search | contour | brows | nose | eyes | mouth | all 68 |
+//! |---|---|---|---|---|---|---|
+//! | old model: mean shape in the box | 13.6 → 17.6 | 18.4 → 14.5 | 21.9 → 15.5 | 16.2 → 11.3 | 19.3 → 15.8 | 17.5 → 15.2 |
+//! | old model: mean shape at the true pose | 13.0 → 16.1 | 6.7 → 7.5 | 9.2 → 6.0 | 4.0 → 5.1 | 6.7 → 6.8 | 8.1 → 8.8 |
+//! | old model: the true shape | 0 → 11.0 | 0 → 6.2 | 0 → 3.9 | 0 → 4.7 | 0 → 6.0 | 0 → 6.8 |
+//! | this model: mean shape in the box | 13.6 → 16.8 | 18.4 → 9.2 | 21.9 → 9.4 | 16.2 → 6.5 | 19.3 → 9.8 | 17.5 → 10.8 |
+//! | this model: mean shape at the true pose | 13.0 → 17.3 | 6.7 → 6.3 | 9.2 → 5.3 | 4.0 → 4.4 | 6.7 → 6.6 | 8.1 → 8.7 |
+//! | this model: the true shape | 0 → 8.0 | 0 → 5.0 | 0 → 3.5 | 0 → 2.7 | 0 → 4.8 | 0 → 5.1 |
+//!
+//! - The start's pose is the largest error of a box start: the mean shape in the box is 17.5% off,
+//!   the same mean shape at the true pose 8.1% (translation error 13.8% of the eye-corner distance,
+//!   scale 2.2%, roll 5.3°). The old search barely moved the pose (17.5 → 15.2%); the pose search
+//!   alone now takes it to 12.4%, the iterations to 10.8%.
+//! - The profile models are weak rather than mis-trained: started on the true shape, the old 1-D
+//!   search drifted to 6.8% (contour 11%); the error rises over the first iterations and then stays
+//!   (no divergence). With the 2-D profiles and the weighted fit it drifts to 5.1%.
+//! - The contour is now the worst region: its edge search ends further off (≈ 17%) than the mean
+//!   shape's contour at the true pose (13%), however little it weighs, and the pose search — driven
+//!   by the inner points only — scores a true pose worse than a slightly wrong one (8.1 → 9.5% on the
+//!   pose oracle).
+//!
+//! The ASM stays far from the ERT and from the paper's figure (E = 2.59 px at ~60 px eye distance,
+//! ≈ 4.3%, on their own 300-face database of mostly frontal faces with 103 points, leave-one-out).
+//! (dlib's ERT was trained on 300-W, which includes LFPW train, so its figure here is not held out.)
 
 use std::path::Path;
 
@@ -90,6 +126,21 @@ pub struct ProfileModel {
     pub inv_cov: Vec<f32>,
 }
 
+/// The diagonal Gaussian model of one point's 2-D profile at one level: a square patch of the
+/// grey-level gradient `(gx, gy)` round the point, normalised and equalised ([`patch`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PatchModel {
+    pub mean: Vec<f32>,
+    /// Inverse variance of every component.
+    pub inv_var: Vec<f32>,
+}
+
+impl PatchModel {
+    fn cost(&self, g: &[f32]) -> f32 {
+        g.iter().zip(&self.mean).zip(&self.inv_var).map(|((a, m), w)| (a - m) * (a - m) * w).sum()
+    }
+}
+
 /// Settings of the search.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AsmSearch {
@@ -99,12 +150,50 @@ pub struct AsmSearch {
     pub iterations: usize,
     /// Shape coefficients are clamped to ± this many standard deviations.
     pub clamp_sd: f64,
+    /// The first iterations at the coarsest level fit the pose alone (mean shape).
+    #[serde(default)]
+    pub pose_iterations: usize,
+    /// Shape modes used above the finest level (0: all).
+    #[serde(default)]
+    pub coarse_modes: usize,
+    /// Before the local search, the pose of the start shape is searched on the coarsest level: shifts
+    /// up to ± this many level pixels, then scale and roll (the inner points' profile distances summed); 0: off.
+    #[serde(default)]
+    pub pose_search: usize,
+    /// Weight of the contour (jaw) points in the shape fit after each local search, the inner points
+    /// weighing 1: below 1 the contour follows the inner points through the shape model more than its
+    /// own edge search.
+    #[serde(default = "unit_weight")]
+    pub contour_weight: f64,
+}
+
+fn unit_weight() -> f64 {
+    1.0
 }
 
 impl Default for AsmSearch {
     fn default() -> Self {
-        AsmSearch { range: 3, iterations: 6, clamp_sd: 3.0 }
+        AsmSearch {
+            range: 3,
+            iterations: 6,
+            clamp_sd: 3.0,
+            pose_iterations: 0,
+            coarse_modes: 0,
+            pose_search: 0,
+            contour_weight: 1.0,
+        }
     }
+}
+
+/// One recorded state of a fit ([`AsmModel::fit_traced`]): the image shape after `iteration` at
+/// pyramid `level` (`None`: the initial shape).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitStage {
+    pub level: Option<usize>,
+    /// The shape after the pose search of [`AsmSearch::pose_search`] (before the iterations).
+    pub pose_search: bool,
+    pub iteration: usize,
+    pub shape: Vec<Point2>,
 }
 
 /// The trained model (see the module doc).
@@ -122,6 +211,14 @@ pub struct AsmModel {
     /// initial shape for a detected face.
     pub box_mean: Vec<Point2>,
     pub search: AsmSearch,
+    /// Half-side `r` of the 2-D profiles (patches of `(2r + 1)²` gradients) of the inner points; 0:
+    /// the inner points use 1-D profiles along the normal too.
+    #[serde(default)]
+    pub patch_half: usize,
+    /// `patches[level][point]` when `patch_half > 0` (the jaw points' entries are empty: they keep
+    /// their edge profiles).
+    #[serde(default)]
+    pub patches: Vec<Vec<PatchModel>>,
     /// Fisher's discriminant of lip against skin colour (paper §III-B), learnt on the same faces, for
     /// the coarse-to-fine locator ([`crate::c2f`]).
     pub lip_fisher: crate::c2f::LipFisher,
@@ -131,6 +228,8 @@ pub struct AsmModel {
 struct Pyramid {
     grey: Vec<Plane>,
     edges: Vec<Plane>,
+    /// Per level, the horizontal and vertical central differences of the grey plane.
+    grad: Vec<(Plane, Plane)>,
 }
 
 #[derive(Clone)]
@@ -162,6 +261,18 @@ impl Plane {
             }
         }
         Plane { w, h, pix }
+    }
+
+    fn gradients(&self) -> (Plane, Plane) {
+        let (w, h) = (self.w, self.h);
+        let (mut gx, mut gy) = (vec![0.0; w * h], vec![0.0; w * h]);
+        for y in 1..h.saturating_sub(1) {
+            for x in 1..w.saturating_sub(1) {
+                gx[y * w + x] = (self.pix[y * w + x + 1] - self.pix[y * w + x - 1]) / 2.0;
+                gy[y * w + x] = (self.pix[(y + 1) * w + x] - self.pix[(y - 1) * w + x]) / 2.0;
+            }
+        }
+        (Plane { w, h, pix: gx }, Plane { w, h, pix: gy })
     }
 
     fn gradient_magnitude(&self) -> Plane {
@@ -222,7 +333,8 @@ fn pyramid(grey: &GrayImage, to_canon: &Similarity2, levels: usize) -> Option<Py
         g.push(next);
     }
     let edges = g.iter().map(Plane::gradient_magnitude).collect();
-    Some(Pyramid { grey: g, edges })
+    let grad = g.iter().map(Plane::gradients).collect();
+    Some(Pyramid { grey: g, edges, grad })
 }
 
 /// Unit normals of the 68-point contours at `shape`.
@@ -276,6 +388,31 @@ fn profile(pyr: &Pyramid, level: usize, i: usize, p: Point2, n: [f32; 2], d: f32
     let s: f32 = g.iter().map(|x| x.abs()).sum::<f32>() + 1e-3;
     for x in g.iter_mut() {
         *x /= s;
+    }
+    g
+}
+
+/// The 2-D profile of a point at canonical position `p` (level-0 pixels) shifted by `(dx, dy)` level
+/// pixels, at `level`: the `(2r + 1)²` gradients `(gx, gy)` of the square round it, divided by their
+/// mean absolute value and equalised by `v / (|v| + 1)` (Milborrow & Nicolls' 2-D profiles), so one
+/// strong edge does not dominate the distance.
+fn patch(pyr: &Pyramid, level: usize, p: Point2, dx: f32, dy: f32, r: usize) -> Vec<f32> {
+    let f = 1.0 / (1u32 << level) as f32;
+    let (cx, cy) = (p[0] * f + dx, p[1] * f + dy);
+    let (gx, gy) = &pyr.grad[level];
+    let r = r as isize;
+    let mut g = Vec::with_capacity(2 * (2 * r as usize + 1).pow(2));
+    for v in -r..=r {
+        for u in -r..=r {
+            let (x, y) = (cx + u as f32, cy + v as f32);
+            g.push(gx.at(x, y));
+            g.push(gy.at(x, y));
+        }
+    }
+    let s = g.iter().map(|x| x.abs()).sum::<f32>() / g.len() as f32 + 1e-3;
+    for x in g.iter_mut() {
+        let v = *x / s;
+        *x = v / (v.abs() + 1.0);
     }
     g
 }
@@ -396,10 +533,47 @@ impl AsmModel {
                 }
             }
         }
+        if self.patch_half > 6 {
+            return bad(format!("2-D profile half-side {} (expected at most 6)", self.patch_half));
+        }
+        if self.patch_half > 0 {
+            let plen = 2 * (2 * self.patch_half + 1).pow(2);
+            if self.patches.len() != self.profiles.len() {
+                return bad(format!(
+                    "{} levels of 2-D profiles (expected {})",
+                    self.patches.len(),
+                    self.profiles.len()
+                ));
+            }
+            for (l, level) in self.patches.iter().enumerate() {
+                if level.len() != N {
+                    return bad(format!("level {l} has {} 2-D profile models (expected {N})", level.len()));
+                }
+                for (i, p) in level.iter().enumerate() {
+                    let want = if JAW.contains(&i) { 0 } else { plen };
+                    if p.mean.len() != want
+                        || p.inv_var.len() != want
+                        || p.mean.iter().any(|v| !v.is_finite())
+                        || p.inv_var.iter().any(|v| !(v.is_finite() && *v > 0.0))
+                    {
+                        return bad(format!(
+                            "level {l} point {i}: 2-D profile model of the wrong size or not finite"
+                        ));
+                    }
+                }
+            }
+        }
         if !self.lip_fisher.is_valid() {
             return bad(format!("lip Fisher discriminant {:?}", self.lip_fisher));
         }
-        if self.search.range == 0 || self.search.range > 20 || self.search.iterations > 100 {
+        if self.search.range == 0
+            || self.search.range > 20
+            || self.search.iterations > 100
+            || self.search.pose_iterations > 100
+            || self.search.pose_search > 20
+            || !(self.search.contour_weight > 0.0 && self.search.contour_weight <= 1.0)
+            || !(self.search.clamp_sd.is_finite() && self.search.clamp_sd >= 0.0)
+        {
             return bad(format!("search settings {:?}", self.search));
         }
         Ok(())
@@ -416,6 +590,7 @@ impl AsmModel {
         modes: usize,
         levels: usize,
         half_length: usize,
+        patch_half: usize,
     ) -> Result<Self, AsmError> {
         let all = annotated_images(dir, None).map_err(|e| AsmError::Data(e.to_string()))?;
         let faces: Vec<_> =
@@ -429,6 +604,8 @@ impl AsmModel {
         let len = 2 * half_length + 1;
         // Per level and point: sum and sum of outer products.
         let mut sums = vec![vec![(vec![0.0f64; len], vec![0.0f64; len * len]); N]; levels];
+        let plen = if patch_half > 0 { 2 * (2 * patch_half + 1).pow(2) } else { 0 };
+        let mut patch_sums = vec![vec![(vec![0.0f64; plen], vec![0.0f64; plen]); N]; levels];
         let mut box_sum = vec![[0.0f64; 2]; N];
         let mut used = 0usize;
         let mut fisher = crate::c2f::FisherStats::default();
@@ -450,6 +627,19 @@ impl AsmModel {
                         s[r] += g[r] as f64;
                         for c in 0..len {
                             ss[r * len + c] += g[r] as f64 * g[c] as f64;
+                        }
+                    }
+                }
+            }
+            if patch_half > 0 {
+                for (l, level) in patch_sums.iter_mut().enumerate() {
+                    for (i, (s, ss)) in level.iter_mut().enumerate() {
+                        if JAW.contains(&i) {
+                            continue;
+                        }
+                        for (r, v) in patch(&pyr, l, canon[i], 0.0, 0.0, patch_half).into_iter().enumerate() {
+                            s[r] += v as f64;
+                            ss[r] += v as f64 * v as f64;
                         }
                     }
                 }
@@ -484,6 +674,32 @@ impl AsmModel {
             }
             profiles.push(models);
         }
+        let patches: Vec<Vec<PatchModel>> = if patch_half == 0 {
+            Vec::new()
+        } else {
+            patch_sums
+                .iter()
+                .map(|level| {
+                    level
+                        .iter()
+                        .enumerate()
+                        .map(|(i, (s, ss))| {
+                            if JAW.contains(&i) {
+                                return PatchModel { mean: Vec::new(), inv_var: Vec::new() };
+                            }
+                            let mean: Vec<f64> = s.iter().map(|v| v / n).collect();
+                            let var: Vec<f64> =
+                                ss.iter().zip(&mean).map(|(q, m)| (q / n - m * m).max(0.0)).collect();
+                            let reg = 0.05 * var.iter().sum::<f64>() / var.len() as f64 + 1e-6;
+                            PatchModel {
+                                mean: mean.iter().map(|&v| v as f32).collect(),
+                                inv_var: var.iter().map(|v| (1.0 / (v + reg)) as f32).collect(),
+                            }
+                        })
+                        .collect()
+                })
+                .collect()
+        };
         let m = AsmModel {
             version: Self::VERSION,
             source: format!("{} ({split:?}), {used} faces", dir.display()),
@@ -493,6 +709,8 @@ impl AsmModel {
             profiles,
             box_mean: box_sum.iter().map(|p| [(p[0] / n) as f32, (p[1] / n) as f32]).collect(),
             search: AsmSearch::default(),
+            patch_half,
+            patches,
             lip_fisher: fisher
                 .finish()
                 .ok_or_else(|| AsmError::Data("no lip or skin pixels to learn from".into()))?,
@@ -522,52 +740,250 @@ impl AsmModel {
         anchors: &[(usize, Point2, f32)],
         start_levels: usize,
     ) -> Vec<Point2> {
-        if init.len() != N || grey.width() < 2 || grey.height() < 2 {
+        self.fit_traced(grey, init, anchors, start_levels).pop().map_or_else(|| init.to_vec(), |s| s.shape)
+    }
+
+    /// [`AsmModel::fit_from`], keeping the shape at the start and after every iteration of every level
+    /// (an early-converged level repeats its last shape, so stage `k` means the same on every face).
+    pub fn fit_traced(
+        &self,
+        grey: &GrayImage,
+        init: &[Point2],
+        anchors: &[(usize, Point2, f32)],
+        start_levels: usize,
+    ) -> Vec<FitStage> {
+        self.fit_stages(grey, init, anchors, start_levels, self.search.pose_search > 0)
+    }
+
+    /// The start shape `init` moved by the pose search alone ([`AsmSearch::pose_search`]; `init`
+    /// itself when that is off): the prior the coarse-to-fine locator searches the organs round.
+    pub fn place(&self, grey: &GrayImage, init: &[Point2]) -> Vec<Point2> {
+        if self.search.pose_search == 0 || init.len() != N || grey.width() < 2 || grey.height() < 2 {
             return init.to_vec();
         }
         let Some(to_canon) = canonical_pose(&self.shape, init) else { return init.to_vec() };
         let Some(pyr) = pyramid(grey, &to_canon, self.levels()) else { return init.to_vec() };
         let Some(back) = to_canon.inverse() else { return init.to_vec() };
+        let x: Vec<Point2> = init.iter().map(|&p| to_canon.apply(p)).collect();
+        self.search_pose(&pyr, self.levels() - 1, &x).iter().map(|&p| back.apply(p)).collect()
+    }
+
+    /// [`AsmModel::fit_traced`] with the pose search on or off (the coarse-to-fine locator starts
+    /// from a pose its organs gave and switches it off).
+    pub fn fit_stages(
+        &self,
+        grey: &GrayImage,
+        init: &[Point2],
+        anchors: &[(usize, Point2, f32)],
+        start_levels: usize,
+        pose_search: bool,
+    ) -> Vec<FitStage> {
+        let start = vec![FitStage { level: None, pose_search: false, iteration: 0, shape: init.to_vec() }];
+        if init.len() != N || grey.width() < 2 || grey.height() < 2 {
+            return start;
+        }
+        let Some(to_canon) = canonical_pose(&self.shape, init) else { return start };
+        let Some(pyr) = pyramid(grey, &to_canon, self.levels()) else { return start };
+        let Some(back) = to_canon.inverse() else { return start };
         let anchors: Vec<(usize, Point2, f32)> = anchors
             .iter()
             .filter(|a| a.0 < N)
             .map(|&(i, p, w)| (i, to_canon.apply(p), w.clamp(0.0, 1.0)))
             .collect();
+        let mut stages = start;
         let mut x: Vec<Point2> = init.iter().map(|&p| to_canon.apply(p)).collect();
         let k = self.half_length;
         let m = self.search.range as isize;
-        for level in (0..start_levels.clamp(1, self.levels())).rev() {
-            for _ in 0..self.search.iterations {
-                let nrm = normals(&x);
-                let f = (1u32 << level) as f32;
-                let mut y = x.clone();
-                let mut moved = 0;
-                for i in 0..N {
-                    let model = &self.profiles[level][i];
-                    let best = (-m..=m)
-                        .map(|d| (d, model.cost(&profile(&pyr, level, i, x[i], nrm[i], d as f32, k))))
-                        .min_by(|a, b| a.1.total_cmp(&b.1))
-                        .map_or(0, |b| b.0);
-                    if best.unsigned_abs() as isize > m / 2 {
-                        moved += 1;
+        let top = start_levels.clamp(1, self.levels());
+        if pose_search && self.search.pose_search > 0 {
+            x = self.search_pose(&pyr, top - 1, &x);
+            stages.push(FitStage {
+                level: Some(top - 1),
+                pose_search: true,
+                iteration: 0,
+                shape: x.iter().map(|&p| back.apply(p)).collect(),
+            });
+        }
+        for level in (0..top).rev() {
+            let mut converged = false;
+            for it in 0..self.search.iterations {
+                if !converged {
+                    let nrm = normals(&x);
+                    let f = (1u32 << level) as f32;
+                    let mut y = x.clone();
+                    let mut moved = 0;
+                    for i in 0..N {
+                        if self.patch_half > 0 && !JAW.contains(&i) {
+                            let model = &self.patches[level][i];
+                            let mut best = (f32::INFINITY, 0isize, 0isize);
+                            for dy in -m..=m {
+                                for dx in -m..=m {
+                                    let g = patch(&pyr, level, x[i], dx as f32, dy as f32, self.patch_half);
+                                    let c = model.cost(&g);
+                                    if c < best.0 {
+                                        best = (c, dx, dy);
+                                    }
+                                }
+                            }
+                            if best.1.abs().max(best.2.abs()) > m / 2 {
+                                moved += 1;
+                            }
+                            y[i] = [x[i][0] + best.1 as f32 * f, x[i][1] + best.2 as f32 * f];
+                            continue;
+                        }
+                        let model = &self.profiles[level][i];
+                        let best = (-m..=m)
+                            .map(|d| (d, model.cost(&profile(&pyr, level, i, x[i], nrm[i], d as f32, k))))
+                            .min_by(|a, b| a.1.total_cmp(&b.1))
+                            .map_or(0, |b| b.0);
+                        if best.unsigned_abs() as isize > m / 2 {
+                            moved += 1;
+                        }
+                        y[i] = [x[i][0] + best as f32 * f * nrm[i][0], x[i][1] + best as f32 * f * nrm[i][1]];
                     }
-                    y[i] = [x[i][0] + best as f32 * f * nrm[i][0], x[i][1] + best as f32 * f * nrm[i][1]];
+                    for &(i, p, w) in &anchors {
+                        y[i] = [y[i][0] * (1.0 - w) + p[0] * w, y[i][1] * (1.0 - w) + p[1] * w];
+                    }
+                    let pose_only = level + 1 == top && it < self.search.pose_iterations;
+                    let modes = if pose_only {
+                        0
+                    } else if level > 0 && self.search.coarse_modes > 0 {
+                        self.search.coarse_modes
+                    } else {
+                        self.shape.n_modes()
+                    };
+                    if let Some(next) = self.constrain(&y, modes) {
+                        x = next;
+                    }
+                    converged = moved * 10 < N && !pose_only;
                 }
-                for &(i, p, w) in &anchors {
-                    y[i] = [y[i][0] * (1.0 - w) + p[0] * w, y[i][1] * (1.0 - w) + p[1] * w];
-                }
-                let Some(mut proj) = self.shape.project(&y) else { break };
-                for (b, l) in proj.b.iter_mut().zip(&self.shape.eigenvalues) {
-                    let lim = self.search.clamp_sd * l.sqrt();
-                    *b = b.clamp(-lim, lim);
-                }
-                x = self.shape.reconstruct(&proj.pose, &proj.b);
-                if moved * 10 < N {
-                    break;
-                }
+                stages.push(FitStage {
+                    level: Some(level),
+                    pose_search: false,
+                    iteration: it,
+                    shape: x.iter().map(|&p| back.apply(p)).collect(),
+                });
             }
         }
-        x.iter().map(|&p| back.apply(p)).collect()
+        stages
+    }
+
+    /// How badly the image matches point `i`'s model at canonical position `p` (level-0 pixels) with
+    /// normal `n`: its 2-D profile distance where it has one, else its 1-D profile distance; capped
+    /// at three times the distance's expected value so a few occluded points do not decide.
+    fn point_cost(&self, pyr: &Pyramid, level: usize, i: usize, p: Point2, n: [f32; 2]) -> f32 {
+        if self.patch_half > 0 && !JAW.contains(&i) {
+            let m = &self.patches[level][i];
+            m.cost(&patch(pyr, level, p, 0.0, 0.0, self.patch_half)).min(3.0 * m.mean.len() as f32)
+        } else {
+            let m = &self.profiles[level][i];
+            m.cost(&profile(pyr, level, i, p, n, 0.0, self.half_length)).min(3.0 * m.mean.len() as f32)
+        }
+    }
+
+    /// The similarity of the shape `x` (canonical points) about its centroid that best matches the
+    /// inner points' profile models at `level`: an exhaustive search of shifts up to
+    /// ± [`AsmSearch::pose_search`] level pixels, then of scale (±10%) and roll (±10°), then of shifts
+    /// again within ±2 level pixels. The contour points do not vote (their edges are the least
+    /// reliable, see the module doc).
+    fn search_pose(&self, pyr: &Pyramid, level: usize, x: &[Point2]) -> Vec<Point2> {
+        let inner: Vec<usize> = (0..N).filter(|i| !JAW.contains(i)).collect();
+        let c = x.iter().fold([0.0f32; 2], |a, p| [a[0] + p[0] / N as f32, a[1] + p[1] / N as f32]);
+        let place = |s: f32, th: f32, t: [f32; 2]| -> Vec<Point2> {
+            let (co, si) = (s * th.cos(), s * th.sin());
+            x.iter()
+                .map(|p| {
+                    let (u, v) = (p[0] - c[0], p[1] - c[1]);
+                    [c[0] + co * u - si * v + t[0], c[1] + si * u + co * v + t[1]]
+                })
+                .collect()
+        };
+        let cost = |y: &[Point2]| -> f32 {
+            let nrm = normals(y);
+            inner.iter().map(|&i| self.point_cost(pyr, level, i, y[i], nrm[i])).sum()
+        };
+        let f = (1u32 << level) as f32;
+        let r = self.search.pose_search as i32;
+        let mut best = (cost(x), 1.0f32, 0.0f32, [0.0f32; 2]);
+        let consider = |s: f32, th: f32, t: [f32; 2], best: &mut (f32, f32, f32, [f32; 2])| {
+            let e = cost(&place(s, th, t));
+            if e < best.0 {
+                *best = (e, s, th, t);
+            }
+        };
+        for dy in -r..=r {
+            for dx in -r..=r {
+                consider(1.0, 0.0, [dx as f32 * f, dy as f32 * f], &mut best);
+            }
+        }
+        let t0 = best.3;
+        for s in [0.9f32, 0.95, 1.0, 1.05, 1.1] {
+            for th in [-10.0f32, -5.0, 0.0, 5.0, 10.0] {
+                consider(s, th.to_radians(), t0, &mut best);
+            }
+        }
+        let (s0, th0, t0) = (best.1, best.2, best.3);
+        for dy in -2..=2 {
+            for dx in -2..=2 {
+                consider(s0, th0, [t0[0] + dx as f32 * f, t0[1] + dy as f32 * f], &mut best);
+            }
+        }
+        place(best.1, best.2, best.3)
+    }
+
+    /// The model shape nearest `y` (canonical points) using the first `modes` modes, each clamped to
+    /// ± `clamp_sd` standard deviations.
+    fn constrain(&self, y: &[Point2], modes: usize) -> Option<Vec<Point2>> {
+        let (pose, mut b) = if self.search.contour_weight >= 1.0 {
+            let p = self.shape.project(y)?;
+            (p.pose, p.b)
+        } else {
+            let w: Vec<f64> =
+                (0..N).map(|i| if JAW.contains(&i) { self.search.contour_weight } else { 1.0 }).collect();
+            self.weighted_projection(y, &w)?
+        };
+        for (j, (b, l)) in b.iter_mut().zip(&self.shape.eigenvalues).enumerate() {
+            let lim = if j < modes { self.search.clamp_sd * l.sqrt() } else { 0.0 };
+            *b = b.clamp(-lim, lim);
+        }
+        Some(self.shape.reconstruct(&pose, &b))
+    }
+
+    /// The pose and coefficients minimising the `w`-weighted squared distances to `y`, alternating
+    /// the weighted similarity fit and the weighted least-squares coefficients (normal equations,
+    /// ridge-regularised by the mode variances so they stay solvable).
+    fn weighted_projection(&self, y: &[Point2], w: &[f64]) -> Option<(Similarity2, Vec<f64>)> {
+        let pca = &self.shape;
+        let k = pca.n_modes();
+        let w32: Vec<f32> = w.iter().map(|&v| v as f32).collect();
+        let mut b = vec![0.0; k];
+        let mut pose = Similarity2::IDENTITY;
+        let mut ata = vec![0.0; k * k];
+        for p in 0..k {
+            for q in p..k {
+                let v: f64 = (0..2 * N).map(|d| w[d / 2] * pca.modes[p][d] * pca.modes[q][d]).sum();
+                ata[p * k + q] = v;
+                ata[q * k + p] = v;
+            }
+            ata[p * k + p] += 1e-4 / pca.eigenvalues[p];
+        }
+        let inv = invert(ata, k)?;
+        for _ in 0..5 {
+            pose = Similarity2::fit(&pca.shape(&b), y, Some(&w32))?;
+            let back = pose.inverse()?;
+            let r: Vec<f64> = y
+                .iter()
+                .zip(&pca.mean)
+                .flat_map(|(&p, m)| {
+                    let z = back.apply(p);
+                    [(z[0] - m[0]) as f64, (z[1] - m[1]) as f64]
+                })
+                .collect();
+            let atr: Vec<f64> =
+                (0..k).map(|p| (0..2 * N).map(|d| w[d / 2] * pca.modes[p][d] * r[d]).sum()).collect();
+            b = (0..k).map(|p| (0..k).map(|q| inv[p * k + q] * atr[q]).sum()).collect();
+        }
+        Some((pose, b))
     }
 
     /// Fits in an RGB image's face box (grey conversion included).
@@ -576,5 +992,6 @@ impl AsmModel {
     }
 }
 
+pub mod diagnose;
 #[cfg(test)]
 mod tests;

@@ -36,14 +36,55 @@ fn committed_model_loads_and_bad_models_are_refused() {
     let mut bad = m.clone();
     bad.profiles[1][3].mean.pop();
     assert!(bad.validate().unwrap_err().to_string().contains("level 1 point 3"));
+    assert_eq!(m.patches.len(), m.levels());
+    let mut bad = m.clone();
+    bad.patches[0][40].inv_var.pop();
+    assert!(bad.validate().unwrap_err().to_string().contains("level 0 point 40: 2-D profile"));
+    let mut bad = m.clone();
+    bad.patches[1][20].inv_var[0] = 0.0;
+    assert!(bad.validate().is_err());
+    let mut bad = m.clone();
+    bad.search.contour_weight = 0.0;
+    assert!(bad.validate().is_err());
     let mut bad = m.clone();
     bad.box_mean[0][0] = f32::NAN;
     assert!(bad.validate().is_err());
     assert!(AsmModel::from_json("{\"version\": 1}").is_err());
 }
 
+#[test]
+fn weighted_projection_with_equal_weights_is_the_plain_projection() {
+    let m = AsmModel::default_model().unwrap();
+    let pose = Similarity2 { a: 50.0, b: -6.0, tx: 110.0, ty: 95.0 };
+    let mut b = vec![0.0; m.shape.n_modes()];
+    b[0] = 1.2 * m.shape.eigenvalues[0].sqrt();
+    b[3] = -0.7 * m.shape.eigenvalues[3].sqrt();
+    let y: Vec<Point2> = m
+        .shape
+        .reconstruct(&pose, &b)
+        .iter()
+        .enumerate()
+        .map(|(i, p)| [p[0] + (i % 3) as f32, p[1]])
+        .collect();
+    let plain = m.shape.project(&y).unwrap();
+    let (wpose, wb) = m.weighted_projection(&y, &[1.0; 68]).unwrap();
+    let a = m.shape.reconstruct(&plain.pose, &plain.b);
+    let c = m.shape.reconstruct(&wpose, &wb);
+    let worst = a.iter().zip(&c).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1])).fold(0.0f32, f32::max);
+    assert!(worst < 0.05, "{worst}");
+    // Down-weighting a displaced contour point moves the fit away from it.
+    let mut z = m.shape.reconstruct(&pose, &b);
+    z[8][1] += 30.0;
+    let mut w = [1.0; 68];
+    let full = m.weighted_projection(&z, &w).unwrap();
+    w[8] = 0.01;
+    let low = m.weighted_projection(&z, &w).unwrap();
+    let chin = |(p, b): &(Similarity2, Vec<f64>)| m.shape.reconstruct(p, b)[8][1];
+    assert!(chin(&low) < chin(&full) - 1.0, "{} vs {}", chin(&low), chin(&full));
+}
+
 /// From the mean shape in a box that is off by 8% of its size, the fit on held-out LFPW images must
-/// come closer to the annotation than the start does.
+/// come much closer to the annotation than the start does.
 #[test]
 fn fitting_improves_on_the_initial_shape_on_held_out_faces() {
     let m = AsmModel::default_model().unwrap();
@@ -65,7 +106,8 @@ fn fitting_improves_on_the_initial_shape_on_held_out_faces() {
     }
     let (before, after) = (100.0 * before / n as f64, 100.0 * after / n as f64);
     println!("ASM on {n} held-out LFPW faces: NME68 {before:.2}% at the start, {after:.2}% fitted");
-    assert!(after < 0.95 * before, "{before} -> {after}");
+    // Measured: 21.1% -> 8.8% (the pose search and the 2-D profiles; the old 1-D search left 5% less).
+    assert!(after < 0.6 * before && after < 12.0, "{before} -> {after}");
 }
 
 #[test]

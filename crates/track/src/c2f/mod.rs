@@ -1,7 +1,8 @@
 //! The paper's coarse-to-fine facial feature locator (§III-A to §III-C), a second landmark method
 //! beside the ERT:
 //!
-//! 1. **face region**: the detector's box (dlib convention);
+//! 1. **face region**: the detector's box (dlib convention); the mean shape placed in it and moved by
+//!    the ASM's pose search ([`AsmModel::place`]) is the prior the organs are searched round;
 //! 2. **irises** by region growing from a start rectangle near the nose (§III-A-1, ref. [24]): a
 //!    breadth-first growth through skin-bright pixels from a rectangle on the nose bridge stops at the
 //!    first dark pixels it meets on each side — the irises, which are nearer the nose than the brows
@@ -17,30 +18,41 @@
 //! 5. **outer-lip deformable template** (§III-B-3): two parabolas through the mouth corners, the upper
 //!    and lower heights fitted to the region's top and bottom edges, sampled at the iBUG outer-lip
 //!    points 48–59;
-//! 6. the points it cannot locate (jaw, brows, eye contours, inner lips, nose bridge) are **filled from
+//! 6. **plausibility**: an organ further than [`ORGAN_TOLERANCE`] prior eye distances from where the
+//!    prior puts it is refused (a brow or lash line taken for an iris, a beard's edge for the mouth)
+//!    and the prior's point holds its place;
+//! 7. the points it cannot locate (jaw, brows, eye contours, inner lips, nose bridge) are **filled from
 //!    the shape model**: the PCA shape ([`ShapePca`]) whose pose and coefficients best explain the
 //!    located points (eye centroids at the irises, nostrils, nose tip, outer lips), ridge-regularised
 //!    by the mode variances;
-//! 7. the **enhanced ASM** ([`AsmModel::fit_from`], §III-C) refines that shape over all its levels,
-//!    with the located lip and nose points as anchors.
+//! 8. the **enhanced ASM** ([`AsmModel::fit_stages`], §III-C) refines that shape over all its levels
+//!    (no pose search: the organs gave the pose), with the located lip and nose points as anchors.
 //!
-//! [`C2fResult`] keeps the shape after step 6 (`coarse`) and after step 7 (`points`), so both are
-//! measured (`eval-landmarks --method c2f`, and the ignored test `c2f::tests::measure`).
+//! [`C2fResult`] keeps the shape after step 7 (`coarse`) and after step 8 (`points`), so both are
+//! measured (`eval-landmarks --method c2f`, `train-asm --report`, and the ignored test
+//! `c2f::tests::measure`).
 //!
-//! Measured on the 202 held-out LFPW train images (table in [`crate::asm`]): NME68 mean 24.3%, median
-//! 16.3% — worse than the ASM alone from the box (12.2%). The located organs are often off: the
-//! darkest iris-sized square is pulled up to the upper lid's lashes, the projection valleys pick the
-//! wrong row on bearded or shadowed faces, and a single wrong iris ruins the pose of the whole shape.
-//! The paper reports no figure for this stage alone.
+//! Measured on the 202 held-out LFPW train images (table in [`crate::asm`]): NME68 mean 10.60%,
+//! median 8.70% (before the pose-searched prior and the plausibility check: 24.3% / 16.3%, worse than
+//! the ASM alone). `train-asm --report` (boxes from the annotations): the coarse shape is 12.9% off
+//! (pose: scale 5.5%, roll 3.9°, translation 6.9% of the eye-corner distance, against 13.8% for the
+//! mean shape in the box), 10.8% after the ASM. The organs themselves remain the weak part: of the
+//! region-grown irises only 92 of 202 pairs pass the check (those 8.7% off the eye centres; unchecked,
+//! 48% were more than 15% off — the growth stops at brows, lashes and lid creases), the projected
+//! nostrils 166 (12.2%), the Fisher lip corners 115 (7.0%). The paper reports no figure for this
+//! stage alone.
 
 use image::{GrayImage, RgbImage};
 use serde::{Deserialize, Serialize};
 
-use crate::asm::{invert, AsmModel};
+use crate::asm::{invert, AsmModel, FitStage};
 use crate::iris::Iris;
 use crate::landmarks::{FaceBox, Point2};
 use crate::shape::Similarity2;
 use crate::tracker::pca::ShapePca;
+
+/// How far (in prior eye distances) a located organ may lie from the prior's point and still be used.
+pub const ORGAN_TOLERANCE: f32 = 0.25;
 
 /// YIQ's Q and the hue phase atan2(Q, I) of an RGB pixel: the lip/skin feature (§III-B-1).
 pub fn lip_feature(rgb: [u8; 3]) -> [f64; 2] {
@@ -170,6 +182,8 @@ pub struct C2fResult {
     pub irises: [Option<Iris>; 2],
     /// Mouth corners (image left, image right), when the lip region was found.
     pub mouth_corners: Option<[Point2; 2]>,
+    /// The organ points located by projection and colour, as (iBUG index, position).
+    pub organs: Vec<(usize, Point2)>,
 }
 
 fn grey_at(g: &GrayImage, x: i64, y: i64) -> f32 {
@@ -562,21 +576,54 @@ fn fit_shape_to(pca: &ShapePca, constraints: &[Constraint], ridge: f64) -> Optio
 
 /// The whole coarse-to-fine pipeline in a (dlib-convention) face box.
 pub fn locate(rgb: &RgbImage, grey: &GrayImage, face: &FaceBox, asm: &AsmModel) -> C2fResult {
-    let prior = asm.initial_shape(face);
+    locate_traced(rgb, grey, face, asm).0
+}
+
+/// [`locate`], with the ASM's shape after every iteration ([`AsmModel::fit_traced`]).
+pub fn locate_traced(
+    rgb: &RgbImage,
+    grey: &GrayImage,
+    face: &FaceBox,
+    asm: &AsmModel,
+) -> (C2fResult, Vec<FitStage>) {
+    // The prior the organs are searched round: the mean shape in the box, moved by the ASM's pose
+    // search when the model has one.
+    let prior = asm.place(grey, &asm.initial_shape(face));
     let centroid = |r: std::ops::Range<usize>| {
         let n = r.len() as f32;
         r.fold([0.0f32; 2], |a, i| [a[0] + prior[i][0] / n, a[1] + prior[i][1] / n])
     };
     // Image-left eye = subject's right (36–41).
     let eyes = [centroid(36..42), centroid(42..48)];
-    let found = irises_by_region_growing(grey, face, eyes);
+    let d_prior = (eyes[1][0] - eyes[0][0]).hypot(eyes[1][1] - eyes[0][1]).max(4.0);
+    // An organ further than this from where the prior puts it is taken for a miss (a brow, a lash
+    // line, a beard's edge) and the prior's point is kept instead: one wrong organ must not set the
+    // pose of the whole shape.
+    let tolerance = ORGAN_TOLERANCE * d_prior;
+    let near = |p: Point2, q: Point2| (p[0] - q[0]).hypot(p[1] - q[1]) <= tolerance;
+    let mut found = irises_by_region_growing(grey, face, eyes);
+    for (f, e) in found.iter_mut().zip(eyes) {
+        if f.is_some_and(|i| !near(i.centre, e)) {
+            *f = None;
+        }
+    }
     let iris_c = [found[0].map_or(eyes[0], |i| i.centre), found[1].map_or(eyes[1], |i| i.centre)];
-    let organs = nose_and_mouth(rgb, grey, face, iris_c, &asm.lip_fisher);
+    let mut organs = nose_and_mouth(rgb, grey, face, iris_c, &asm.lip_fisher);
+    organs.points.retain(|&(i, p)| near(p, prior[i]));
+    if organs.points.iter().filter(|o| o.0 == 48 || o.0 == 54).count() < 2 {
+        organs.mouth_corners = None;
+    }
     let mut constraints: Vec<Constraint> = vec![
         ((36..42).map(|i| (i, 1.0 / 6.0)).collect(), iris_c[0]),
         ((42..48).map(|i| (i, 1.0 / 6.0)).collect(), iris_c[1]),
     ];
     constraints.extend(organs.points.iter().map(|&(i, p)| (vec![(i, 1.0)], p)));
+    // Where an organ was not located (or refused), the prior's nose and outer-lip points hold it.
+    for i in (30..36).chain(48..60) {
+        if !organs.points.iter().any(|o| o.0 == i) {
+            constraints.push((vec![(i, 1.0)], prior[i]));
+        }
+    }
     let coarse = fit_shape_to(&asm.shape, &constraints, 1e-3).unwrap_or_else(|| prior.clone());
     let anchors: Vec<(usize, Point2, f32)> = organs
         .points
@@ -584,8 +631,16 @@ pub fn locate(rgb: &RgbImage, grey: &GrayImage, face: &FaceBox, asm: &AsmModel) 
         .filter(|(i, _)| (48..60).contains(i) || (31..36).contains(i))
         .map(|&(i, p)| (i, p, 0.3))
         .collect();
-    let points = asm.fit_from(grey, &coarse, &anchors, asm.levels());
-    C2fResult { points, coarse, irises: [found[1], found[0]], mouth_corners: organs.mouth_corners }
+    let stages = asm.fit_stages(grey, &coarse, &anchors, asm.levels(), false);
+    let points = stages.last().map_or_else(|| coarse.clone(), |s| s.shape.clone());
+    let result = C2fResult {
+        points,
+        coarse,
+        irises: [found[1], found[0]],
+        mouth_corners: organs.mouth_corners,
+        organs: organs.points,
+    };
+    (result, stages)
 }
 
 #[cfg(test)]
