@@ -70,6 +70,9 @@
 //!   by the inner points only — scores a true pose worse than a slightly wrong one (8.1 → 9.5% on the
 //!   pose oracle).
 //!
+//! - More shape modes do not help: 34 modes (98.4% of the variance) instead of 24 (97.2%) give 11.21%
+//!   against 11.20% from the box on the first 60 of those faces.
+//!
 //! The ASM stays far from the ERT and from the paper's figure (E = 2.59 px at ~60 px eye distance,
 //! ≈ 4.3%, on their own 300-face database of mostly frontal faces with 103 points, leave-one-out).
 //! (dlib's ERT was trained on 300-W, which includes LFPW train, so its figure here is not held out.)
