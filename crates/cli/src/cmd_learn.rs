@@ -476,6 +476,32 @@ fn test_splits(
     Ok(out)
 }
 
+/// Score an existing mapper on corpora, split as `train-mapper --test` splits them: to compare two
+/// mappers on the same recordings (e.g. the built-in one against a retrained one).
+#[derive(clap::Args, Debug)]
+pub struct ScoreMapperArgs {
+    /// Corpus folders (from `mpeg4face synth` or `add-recording`).
+    #[arg(required = true)]
+    pub corpora: Vec<PathBuf>,
+    /// The mapper to score (`.json` or `.bin` from `train-mapper`); default: the built-in one.
+    #[arg(long)]
+    pub mapper: Option<PathBuf>,
+}
+
+pub fn run_score(a: &ScoreMapperArgs) -> anyhow::Result<()> {
+    let (tm, name) = match &a.mapper {
+        Some(p) => (learn::TrackMapper::load(p).map_err(user)?, p.display().to_string()),
+        None => (learn::TrackMapper::builtin().context("loading the built-in mapper")?, "built-in".into()),
+    };
+    for dir in &a.corpora {
+        for t in test_splits(&tm, &[], dir)? {
+            println!("\nmapper {name} on {} — {}: {} recordings, {} frames:", t.corpus, t.split, t.recordings, t.frames);
+            print_scores(&t.scores);
+        }
+    }
+    Ok(())
+}
+
 pub fn run_train(a: &TrainMapperArgs) -> anyhow::Result<()> {
     let mut recs = load_corpus(&a.data_dir)?;
     if let Some(s) = &a.exclude_subject {

@@ -46,6 +46,10 @@ pub struct SelftestArgs {
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Run the system with the causal Kalman filter's landmarks (`run --no-smooth`) instead of the
+    /// offline smoothed ones.
+    #[arg(long)]
+    pub no_smooth: bool,
 }
 
 /// Error of one FAP group.
@@ -321,7 +325,7 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
             neutral: Some(0),
             face: 0,
             no_irises: false,
-            no_smooth: false,
+            no_smooth: a.no_smooth,
             size: 256,
             no_video: a.keep.is_none(),
             live: false,

@@ -73,6 +73,8 @@ enum Command {
     AddRecording(cmd_learn::AddRecordingArgs),
     /// Train the camera-free landmark → FAP mapper (ISODATA, HMM, per-state MLP) with a report.
     TrainMapper(cmd_learn::TrainMapperArgs),
+    /// Score a learned mapper (default: the built-in one) on corpora from `synth` / `add-recording`.
+    ScoreMapper(cmd_learn::ScoreMapperArgs),
     /// Landmark track JSON → FAPs by the learned mapper (gaps bridged by the HMM or marked).
     Map(cmd_map::MapArgs),
     /// Learn the enhanced ASM (shape PCA + profile models) from a folder of images with .pts files.
@@ -98,6 +100,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Synth(a) => cmd_learn::run_synth(&a),
         Command::AddRecording(a) => cmd_learn::run_add_recording(&a),
         Command::TrainMapper(a) => cmd_learn::run_train(&a),
+        Command::ScoreMapper(a) => cmd_learn::run_score(&a),
         Command::Map(a) => cmd_map::run_map(&a),
         Command::Personalize(a) => cmd_personalize::run(&a),
         Command::TrainAsm(a) => cmd_asm::run_train(&a),
