@@ -14,6 +14,7 @@
 //!   local transforms of a generic model, multi-direction texture atlas, GLB round trip.
 //! - [`player`]: plays a FAP sequence on a model into video frames and/or a GLB file.
 
+pub mod albedo;
 pub mod arkit;
 pub mod binding;
 pub mod compose;

@@ -10,8 +10,9 @@
 //!
 //! Models without eyes in their mesh (canonical, ARKit: the eye openings are holes) get two synthetic
 //! eyeballs behind the openings; models with a mouth opening get a dark mouth cavity, so an open jaw
-//! shows a mouth rather than the background. Untextured models get per-vertex albedo (skin, lips,
-//! brows) painted from the binding.
+//! shows a mouth rather than the background. Untextured models get an albedo (skin, lips, brows) painted
+//! from the binding: a texture drawn in UV space ([`crate::albedo`]) when the mesh has texture
+//! coordinates (canonical), else colours per vertex (Candide-3, ARKit).
 
 use crate::binding::{bind_from_ibug68, BoundPoint, FdpBinding, Landmarks68};
 use crate::error::{AnimateError, Result};
@@ -75,6 +76,9 @@ impl std::str::FromStr for ModelChoice {
         })
     }
 }
+
+/// Texels per side of the albedo painted for untextured models with texture coordinates.
+pub const ALBEDO_SIZE: u32 = 1024;
 
 const CANONICAL_BINDING: &str = include_str!("../bindings/mediapipe-canonical.fdp.json");
 const CANDIDE_BINDING: &str = include_str!("../bindings/candide3.fdp.json");
@@ -186,7 +190,7 @@ impl FaceModel {
         let skin_vertices = mesh.positions.len();
         let mut m = FaceModel { mesh, binding, fapu, skin_vertices, eyes: vec![], mouth_cavity: None };
         if paint && m.mesh.texture.is_none() {
-            m.paint();
+            m.paint_albedo();
         }
         if synthetic_eyes {
             if m.mesh.colors.is_none() {
@@ -233,11 +237,28 @@ impl FaceModel {
         self.binding.positions(&self.mesh)
     }
 
-    fn paint(&mut self) {
+    /// Albedo for an untextured model: a texture painted in UV space ([`crate::albedo`]) if the
+    /// mesh has texture coordinates, else (or if the lips are degenerate in UV space, with a
+    /// warning) colours per vertex.
+    fn paint_albedo(&mut self) {
+        if self.mesh.uv_triangles.is_some() {
+            match crate::albedo::paint_texture(&self.mesh, &self.binding, self.fapu.es * 1024.0, ALBEDO_SIZE)
+            {
+                Ok(t) => {
+                    self.mesh.texture = Some(t);
+                    // white: the texture is the albedo (the added eyeballs and cavity get their own)
+                    self.mesh.colors = Some(vec![[1.0; 3]; self.mesh.positions.len()]);
+                    return;
+                }
+                Err(e) => eprintln!("warning: {}: {e}; painting the albedo per vertex", self.mesh.name),
+            }
+        }
+        self.paint_vertices();
+    }
+
+    fn paint_vertices(&mut self) {
         let pos = self.points();
-        let skin = [0.87, 0.69, 0.58];
-        let lip = [0.72, 0.33, 0.33];
-        let brow = [0.30, 0.22, 0.17];
+        let (skin, lip, brow) = (crate::albedo::SKIN, crate::albedo::LIP, crate::albedo::BROW);
         let es0 = self.fapu.es * 1024.0;
         let get = |f: FeaturePoint| pos.get(&f).copied();
         let outer: Vec<[f32; 3]> =
@@ -731,6 +752,63 @@ mod tests {
         let a = FaceModel::arkit(&d).unwrap();
         assert_eq!(a.skin_vertices, 1220);
         check_frame(&a);
+    }
+
+    /// Pixel position of a model point in a render by `cam` (the renderer's pinhole projection).
+    fn project(cam: &crate::render::Camera, size: u32, p: [f32; 3]) -> [f32; 2] {
+        let f = normalize(sub(cam.target, cam.eye));
+        let r = normalize(cross(f, cam.up));
+        let u = cross(r, f);
+        let d = sub(p, cam.eye);
+        let focal = (size as f32 / 2.0) / (cam.fov_y_deg.to_radians() / 2.0).tan();
+        let z = dot(d, f);
+        [size as f32 / 2.0 + focal * dot(d, r) / z, size as f32 / 2.0 - focal * dot(d, u) / z]
+    }
+
+    #[test]
+    fn canonical_lips_are_painted_in_texture_space_and_stop_at_the_mouth_corners() {
+        let m = FaceModel::canonical(&data()).unwrap();
+        let tex = m.mesh.texture.as_ref().expect("canonical face gets a painted albedo texture");
+        assert_eq!((tex.width, tex.height), (ALBEDO_SIZE, ALBEDO_SIZE));
+        let size = 512;
+        let (lo, hi) = m.face_bounds();
+        let cam = crate::render::Camera::frontal(lo, hi, 1.0);
+        let mut r = crate::render::Renderer::new(crate::render::RenderOptions {
+            width: size,
+            height: size,
+            ..Default::default()
+        });
+        let frame = r.render(&m.mesh, &m.mesh.positions, &cam);
+        let at = |q: [f32; 2]| {
+            let i = (q[1] as usize * size as usize + q[0] as usize) * 3;
+            let c = &frame.rgb[i..i + 3];
+            [c[0] as f32, c[1] as f32, c[2] as f32]
+        };
+        // lip red: red well above green; skin: green at least 0.72 of red (albedo 0.69 / 0.87)
+        let redness = |c: [f32; 3]| c[1] / c[0].max(1.0);
+        let p = m.points();
+        let (l, rt) = (project(&cam, size, p[&fp(8, 3)]), project(&cam, size, p[&fp(8, 4)]));
+        let mouth_w = l[0] - rt[0];
+        assert!(mouth_w > 40.0, "mouth {mouth_w} px wide");
+        for (corner, out) in [(l, 1.0f32), (rt, -1.0)] {
+            for k in [0.06f32, 0.1, 0.15] {
+                let q = [corner[0] + out * k * mouth_w, corner[1]];
+                let c = at(q);
+                assert!(
+                    redness(c) > 0.72,
+                    "{k} mouth widths outside the corner {corner:?}: {c:?} is lip-red"
+                );
+            }
+        }
+        // inside the lips: midway between outer and inner lip, upper (8.1–2.2) and lower (8.2–2.3),
+        // and halfway from the centre towards each corner on the upper lip (8.5 / 8.6)
+        for (a, b) in [(fp(8, 1), fp(2, 2)), (fp(8, 2), fp(2, 3)), (fp(8, 5), fp(2, 6)), (fp(8, 6), fp(2, 7))]
+        {
+            let (pa, pb) = (project(&cam, size, p[&a]), project(&cam, size, p[&b]));
+            let q = [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])];
+            let c = at(q);
+            assert!(redness(c) < 0.6, "between {a} and {b} at {q:?}: {c:?} is not lip-red");
+        }
     }
 
     #[test]
