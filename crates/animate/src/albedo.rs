@@ -129,6 +129,62 @@ pub(crate) fn paint_texture(
     Ok(Texture { width: size, height: size, rgb })
 }
 
+/// The renderer's fast path for the painted face: triangles whose texture footprint (with a texel
+/// of margin for bilinear filtering) is plain skin, and every triangle whose corners already share
+/// one texture coordinate (eyeballs, mouth cavity), get one marker coordinate, and the skin vertices
+/// get the skin colour, so the renderer draws those triangles with vertex colours
+/// ([`crate::render`]: shared texture coordinate + vertex colours) — the same colour, without the
+/// per-pixel texture lookups. The marker points at a white patch in a corner of the texture, so glTF
+/// viewers (base colour = texture × `COLOR_0`) show the vertex colour there too. Returns each
+/// changed triangle with its texture coordinates (to restore them, e.g. to build a new atlas); none
+/// if the face's coordinates reach the corner patch.
+pub(crate) fn flatten_plain_skin(mesh: &mut FaceMesh, skin_vertices: usize) -> Vec<(u32, [u32; 3])> {
+    let (Some(tex), Some(uvt), Some(colors)) = (&mut mesh.texture, &mut mesh.uv_triangles, &mut mesh.colors)
+    else {
+        return vec![];
+    };
+    let n = tex.width as usize;
+    if n < 16 || tex.height as usize != n {
+        return vec![];
+    }
+    let s = n as f32;
+    let texel = |uv: [f32; 2]| [uv[0] * s - 0.5, (1.0 - uv[1]) * s - 0.5];
+    let patch = 4usize;
+    let near_patch = uvt.iter().filter(|k| !(k[0] == k[1] && k[1] == k[2])).flatten().any(|&i| {
+        let q = texel(mesh.uvs[i as usize]);
+        q[0] < 2.0 * patch as f32 && q[1] > (n - 2 * patch) as f32
+    });
+    if near_patch {
+        return vec![];
+    }
+    for y in n - patch..n {
+        tex.rgb[(y * n) * 3..(y * n + patch) * 3].fill(255);
+    }
+    let marker = mesh.uvs.len() as u32;
+    mesh.uvs.push([1.5 / s, 1.5 / s]);
+    let skin = SKIN.map(to_u8);
+    let plain = |k: &[u32; 3]| {
+        let q = k.map(|i| texel(mesh.uvs[i as usize]));
+        let lo =
+            |m: usize| (q.iter().map(|p| p[m]).fold(f32::INFINITY, f32::min).floor() - 1.0).max(0.0) as usize;
+        let hi = |m: usize| {
+            (q.iter().map(|p| p[m]).fold(f32::NEG_INFINITY, f32::max).ceil() + 1.0).max(0.0) as usize
+        };
+        let (x1, y1) = (hi(0).min(n - 1), hi(1).min(n - 1));
+        (lo(1)..=y1).all(|y| (lo(0)..=x1).all(|x| tex.rgb[(y * n + x) * 3..][..3] == skin))
+    };
+    let mut changed = vec![];
+    for (t, k) in uvt.iter_mut().enumerate() {
+        if (k[0] == k[1] && k[1] == k[2]) || plain(k) {
+            changed.push((t as u32, *k));
+            *k = [marker; 3];
+        }
+    }
+    let skin = skin.map(|c| c as f32 / 255.0);
+    colors.iter_mut().take(skin_vertices).for_each(|c| *c = skin);
+    changed
+}
+
 fn to_u8(c: f32) -> u8 {
     (c.clamp(0.0, 1.0) * 255.0).round() as u8
 }

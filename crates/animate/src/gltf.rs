@@ -150,8 +150,12 @@ pub fn build_with_extras(
     let mut remap: HashMap<(u32, u32), u32> = HashMap::new();
     let mut src: Vec<u32> = vec![];
     let mut uv: Vec<[f32; 2]> = vec![];
+    // split vertices used by a triangle whose corners share one texture coordinate: the renderer
+    // colours those by vertex colour, the others by the texture alone
+    let mut flat: Vec<bool> = vec![];
     let mut indices: Vec<u32> = Vec::with_capacity(mesh.triangles.len() * 3);
     for (t, tri) in mesh.triangles.iter().enumerate() {
+        let shared = mesh.uv_triangles.as_ref().is_some_and(|u| u[t][0] == u[t][1] && u[t][1] == u[t][2]);
         for k in 0..3 {
             let v = tri[k];
             let key =
@@ -162,8 +166,10 @@ pub fn build_with_extras(
                     let q = mesh.uvs[key.1 as usize];
                     uv.push([q[0], 1.0 - q[1]]); // glTF: v down
                 }
+                flat.push(false);
                 src.len() as u32 - 1
             });
+            flat[idx as usize] |= shared;
             indices.push(idx);
         }
     }
@@ -229,7 +235,12 @@ pub fn build_with_extras(
         attributes["TEXCOORD_0"] = json!(bin.accessors.len() - 1);
     }
     if let Some(cols) = &mesh.colors {
-        let c: Vec<[f32; 3]> = src.iter().map(|&v| cols[v as usize]).collect();
+        // glTF multiplies the texture by COLOR_0: white where the texture is the albedo
+        let c: Vec<[f32; 3]> = src
+            .iter()
+            .zip(&flat)
+            .map(|(&v, &f)| if textured && !f { [1.0; 3] } else { cols[v as usize] })
+            .collect();
         attributes["COLOR_0"] = json!(bin.vec3(&c, Some(34962), false));
     }
     let ibytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();

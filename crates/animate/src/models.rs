@@ -42,6 +42,10 @@ pub struct FaceModel {
     pub eyes: Vec<Eyeball>,
     /// Vertices of the added mouth cavity.
     pub mouth_cavity: Option<Range<u32>>,
+    /// Triangles drawn in the painted albedo's skin colour per vertex, with their own texture
+    /// coordinates (see [`crate::albedo::flatten_plain_skin`]); empty unless the albedo was painted
+    /// in UV space.
+    pub albedo_flat: Vec<(u32, [u32; 3])>,
 }
 
 /// The built-in models.
@@ -188,10 +192,16 @@ impl FaceModel {
             }
         }
         let skin_vertices = mesh.positions.len();
-        let mut m = FaceModel { mesh, binding, fapu, skin_vertices, eyes: vec![], mouth_cavity: None };
-        if paint && m.mesh.texture.is_none() {
-            m.paint_albedo();
-        }
+        let mut m = FaceModel {
+            mesh,
+            binding,
+            fapu,
+            skin_vertices,
+            eyes: vec![],
+            mouth_cavity: None,
+            albedo_flat: vec![],
+        };
+        let painted_texture = paint && m.mesh.texture.is_none() && m.paint_albedo();
         if synthetic_eyes {
             if m.mesh.colors.is_none() {
                 // textured mesh: the added eyeballs are coloured per vertex (see add_mouth_cavity)
@@ -205,6 +215,9 @@ impl FaceModel {
             m.fapu = m.binding.fapu(&m.mesh)?;
         }
         m.add_mouth_cavity();
+        if painted_texture {
+            m.albedo_flat = crate::albedo::flatten_plain_skin(&mut m.mesh, m.skin_vertices);
+        }
         m.mesh.validate()?;
         Ok(m)
     }
@@ -240,7 +253,7 @@ impl FaceModel {
     /// Albedo for an untextured model: a texture painted in UV space ([`crate::albedo`]) if the
     /// mesh has texture coordinates, else (or if the lips are degenerate in UV space, with a
     /// warning) colours per vertex.
-    fn paint_albedo(&mut self) {
+    fn paint_albedo(&mut self) -> bool {
         if self.mesh.uv_triangles.is_some() {
             match crate::albedo::paint_texture(&self.mesh, &self.binding, self.fapu.es * 1024.0, ALBEDO_SIZE)
             {
@@ -248,15 +261,25 @@ impl FaceModel {
                     self.mesh.texture = Some(t);
                     // white: the texture is the albedo (the added eyeballs and cavity get their own)
                     self.mesh.colors = Some(vec![[1.0; 3]; self.mesh.positions.len()]);
-                    return;
+                    return true;
                 }
                 Err(e) => eprintln!("warning: {}: {e}; painting the albedo per vertex", self.mesh.name),
             }
         }
-        self.paint_vertices();
+        self.paint_albedo_per_vertex();
+        false
     }
 
-    fn paint_vertices(&mut self) {
+    /// Per-vertex albedo of the skin (the fallback of the UV-space paint): lip red on vertices inside
+    /// the outer-lip polygon, brow brown near the brow segments, skin elsewhere; the texture is
+    /// dropped. Vertices after the skin (eyeballs, mouth cavity) keep their colours.
+    pub fn paint_albedo_per_vertex(&mut self) {
+        self.mesh.texture = None;
+        if let Some(uvt) = &mut self.mesh.uv_triangles {
+            for (t, k) in self.albedo_flat.drain(..) {
+                uvt[t as usize] = k;
+            }
+        }
         let pos = self.points();
         let (skin, lip, brow) = (crate::albedo::SKIN, crate::albedo::LIP, crate::albedo::BROW);
         let es0 = self.fapu.es * 1024.0;
@@ -273,9 +296,8 @@ impl FaceModel {
                 .collect();
         let lid_y = get(fp(3, 1)).map(|p| p[1]).unwrap_or(f32::NEG_INFINITY);
         let back_z = get(fp(8, 3)).map(|p| p[2] - 0.1 * es0).unwrap_or(f32::NEG_INFINITY);
-        let colors = self
-            .mesh
-            .positions
+        let added = self.mesh.colors.as_ref().map(|c| c.get(self.skin_vertices..).unwrap_or(&[]).to_vec());
+        let colors = self.mesh.positions[..self.skin_vertices]
             .iter()
             .map(|p| {
                 if p[2] > back_z && point_in_polygon_xy(*p, &outer) {
@@ -295,6 +317,9 @@ impl FaceModel {
                 skin
             })
             .collect();
+        let mut colors: Vec<[f32; 3]> = colors;
+        colors.extend(added.unwrap_or_default());
+        colors.resize(self.mesh.positions.len(), skin);
         self.mesh.colors = Some(colors);
     }
 
@@ -809,6 +834,30 @@ mod tests {
             let c = at(q);
             assert!(redness(c) < 0.6, "between {a} and {b} at {q:?}: {c:?} is not lip-red");
         }
+        // the fast path (plain-skin triangles by vertex colour) draws what the texture would
+        assert!(m.albedo_flat.len() > m.mesh.triangles.len() / 2, "{} flattened", m.albedo_flat.len());
+        let mut full = m.mesh.clone();
+        for &(t, k) in &m.albedo_flat {
+            full.uv_triangles.as_mut().unwrap()[t as usize] = k;
+        }
+        let eyes_and_cavity = m.skin_vertices as u32;
+        let skin_only: Vec<bool> =
+            m.mesh.triangles.iter().map(|t| t.iter().all(|&v| v < eyes_and_cavity)).collect();
+        assert!(skin_only.iter().filter(|s| !**s).count() > 0);
+        // eyeballs and cavity keep their vertex colours: only compare the skin's pixels
+        let mut r2 = crate::render::Renderer::new(crate::render::RenderOptions {
+            width: size,
+            height: size,
+            ..Default::default()
+        });
+        for (t, k) in full.uv_triangles.as_mut().unwrap().iter_mut().enumerate() {
+            if !skin_only[t] {
+                *k = m.mesh.uv_triangles.as_ref().unwrap()[t];
+            }
+        }
+        let g = r2.render(&full, &full.positions, &cam);
+        let worst = frame.rgb.iter().zip(&g.rgb).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+        assert!(worst <= 2, "fast path differs from the texture by {worst}/255");
     }
 
     #[test]

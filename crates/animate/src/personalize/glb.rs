@@ -179,7 +179,7 @@ pub fn read_glb_model(path: &Path) -> Result<FaceModel> {
     let mouth_cavity = x["mouth_cavity"]
         .as_array()
         .and_then(|a| Some(a.first()?.as_u64()? as u32..a.get(1)?.as_u64()? as u32));
-    Ok(FaceModel { mesh, binding, fapu, skin_vertices, eyes, mouth_cavity })
+    Ok(FaceModel { mesh, binding, fapu, skin_vertices, eyes, mouth_cavity, albedo_flat: vec![] })
 }
 
 #[cfg(test)]

@@ -683,6 +683,12 @@ fn skin_of(
 ) -> (FaceMesh, crate::binding::FdpBinding, bool, Option<Vec<crate::models::Eyeball>>) {
     let n = m.skin_vertices as u32;
     let mut mesh = m.mesh.clone();
+    if let Some(uvt) = &mut mesh.uv_triangles {
+        // the generic face's own texture coordinates, for the new atlas
+        for &(t, k) in &m.albedo_flat {
+            uvt[t as usize] = k;
+        }
+    }
     mesh.positions.truncate(m.skin_vertices);
     let keep: Vec<bool> = mesh.triangles.iter().map(|t| t.iter().all(|&v| v < n)).collect();
     let mut k = keep.iter();
