@@ -861,6 +861,22 @@ mod tests {
     }
 
     #[test]
+    fn degenerate_texture_coordinates_fall_back_to_per_vertex_paint() {
+        let mut mesh =
+            read_obj(&data().join("models3d/mediapipe-canonical/canonical_face_model.obj")).unwrap();
+        mesh.texture = None;
+        mesh.uvs.iter_mut().for_each(|q| *q = [0.5, 0.5]);
+        let binding =
+            FdpBinding::from_json(CANONICAL_BINDING, Path::new("bindings/mediapipe-canonical.fdp.json"))
+                .unwrap();
+        let m = FaceModel::assemble(mesh, binding, true, true).unwrap();
+        assert!(m.mesh.texture.is_none() && m.albedo_flat.is_empty());
+        let cols = m.mesh.colors.as_ref().unwrap();
+        let lip = cols[..m.skin_vertices].iter().filter(|c| **c == crate::albedo::LIP).count();
+        assert!(lip > 10, "{lip} lip vertices");
+    }
+
+    #[test]
     fn ljson_group_masks_give_ibug_order() {
         let lm = read_menpo_ljson68(&data().join("models3d/menpo3d-james/james.ljson")).unwrap();
         // the nose tip (iBUG 30) is the most forward landmark; the chin (8) the lowest
