@@ -495,7 +495,10 @@ pub fn run_score(a: &ScoreMapperArgs) -> anyhow::Result<()> {
     };
     for dir in &a.corpora {
         for t in test_splits(&tm, &[], dir)? {
-            println!("\nmapper {name} on {} — {}: {} recordings, {} frames:", t.corpus, t.split, t.recordings, t.frames);
+            println!(
+                "\nmapper {name} on {} — {}: {} recordings, {} frames:",
+                t.corpus, t.split, t.recordings, t.frames
+            );
             print_scores(&t.scores);
         }
     }

@@ -123,6 +123,20 @@ fn a_calibrated_recording_carries_the_true_faps_and_trains_a_mapper() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(m.exists());
+
+    // score-mapper reads the trained model back and scores it per split, against staying neutral
+    let o = mpeg4face(&["score-mapper", c, "--mapper", m.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("— all: 5 recordings") && out.contains("subject james-render"), "{out}");
+    let shipped: Vec<f64> = out
+        .lines()
+        .filter(|l| l.starts_with("shipped"))
+        .map(|l| l.split_whitespace().nth(6).and_then(|v| v.parse().ok()).expect(l))
+        .collect();
+    assert!(!shipped.is_empty() && shipped[0] < 1.0, "worse than staying neutral on its own corpus: {out}");
+    let o = mpeg4face(&["score-mapper", corpus.path().join("nope").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("nope"), "{}", stderr(&o));
 }
 
 #[test]

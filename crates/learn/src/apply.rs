@@ -587,7 +587,8 @@ mod tests {
     }
 
     // Gates: the built-in model's measured errors on this recording with margin (format 3 with dead
-    // zones, measured: 13.2 FAP units, 0.56°, err/true 0.469, eyelids err/true 0.53 and MAE 20.5;
+    // zones, retrained on the session-5 FAP engine's corpus, measured: 14.6 FAP units, 0.59°, err/true
+    // 0.486, eyelids err/true 0.58 and MAE 23.4; the previous model 13.2, 0.56°, 0.469, 0.53, 20.5;
     // all-zero: 19.1, 4.32°, err/true 1, eyelid MAE 35.7). nMAE is not gated: this recording never moves the
     // cheeks, their SD floors at 1 FAP unit and a 4.5-unit MAE there alone makes nMAE 2.7 (all-zero
     // 0.34), see the crate README.
