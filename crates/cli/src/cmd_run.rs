@@ -77,7 +77,8 @@ pub struct RunArgs {
     pub live: bool,
     /// Raw frames on stdin instead of a file: WxH (rgb24), WxH:rgb24 or WxH:gray, e.g.
     /// `ffmpeg -i clip.mp4 -f rawvideo -pix_fmt rgb24 - | mpeg4face run --live --stdin 640x480`.
-    #[arg(long, value_name = "WxH")]
+    /// Needs --live: a pipe cannot be read twice, as the overlay and side-by-side videos need.
+    #[arg(long, value_name = "WxH", requires = "live")]
     pub stdin: Option<String>,
     /// Frame rate of raw stdin frames.
     #[arg(long, default_value_t = 25.0)]
