@@ -82,6 +82,12 @@ pub fn run(args: &AnimateArgs) -> anyhow::Result<()> {
     if args.size < 16 || args.size > 4096 || !args.size.is_multiple_of(2) {
         return Err(user(format!("--size {} must be an even number in 16..=4096", args.size)));
     }
+    crate::exit::check_output_folders(
+        [&args.output, &args.glb, &args.arkit_csv, &args.peak_still]
+            .into_iter()
+            .flatten()
+            .map(|p| p.as_path()),
+    )?;
     let (seq, _) = fba::seqio::read_any(&args.input, fba::ReadOptions { lenient: true }).map_err(user)?;
     if seq.frames.is_empty() {
         return Err(user(format!("{}: no frames", args.input.display())));
@@ -195,6 +201,7 @@ pub struct PoseArgs {
 }
 
 pub fn run_pose(args: &PoseArgs) -> anyhow::Result<()> {
+    crate::exit::check_output_folders([args.output.as_path()])?;
     let frame = match (&args.expression, args.viseme) {
         (Some(e), _) => {
             let n = e

@@ -188,6 +188,7 @@ fn info(args: InfoArgs) -> anyhow::Result<()> {
 }
 
 fn convert(args: ConvertArgs) -> anyhow::Result<()> {
+    crate::exit::check_output_folders([args.output.as_path()])?;
     let (seq, _) = load(&args.input, &args.read)?;
     write_any(&args.output, &seq).with_context(|| format!("converting {}", args.input.display()))?;
     eprintln!("wrote {} ({} frames)", args.output.display(), seq.frames.len());
@@ -195,6 +196,7 @@ fn convert(args: ConvertArgs) -> anyhow::Result<()> {
 }
 
 fn plot(args: PlotArgs) -> anyhow::Result<()> {
+    crate::exit::check_output_folders([args.output.as_path()])?;
     let (seq, _) = load(&args.file, &args.read)?;
     let faps: Vec<u8> = if args.faps.is_empty() {
         seq.animated()

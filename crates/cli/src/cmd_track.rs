@@ -170,12 +170,9 @@ pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
         return report(a);
     }
     let output = a.output.as_ref().context("--output is required")?;
-    for p in [Some(output), a.overlay.as_ref()].into_iter().flatten() {
-        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        if !dir.is_dir() {
-            return Err(user(format!("{}: folder {} does not exist", p.display(), dir.display())));
-        }
-    }
+    crate::exit::check_output_folders(
+        [Some(output), a.overlay.as_ref()].into_iter().flatten().map(|p| p.as_path()),
+    )?;
     let (mut reader, name) = open_input(a)?;
     let smooth = !a.no_kalman && !a.no_smooth && a.stdin.is_none();
     let config = TrackerConfig {

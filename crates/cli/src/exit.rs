@@ -20,6 +20,21 @@ pub fn user(e: impl std::fmt::Display) -> anyhow::Error {
     anyhow::Error::new(UserError(e.to_string()))
 }
 
+/// Refuse, before any long work, an output file whose folder does not exist (the atomic writers
+/// would otherwise fail at the end, naming their temporary file, or ffmpeg would break its pipe).
+pub fn check_output_folders<'a>(paths: impl IntoIterator<Item = &'a std::path::Path>) -> anyhow::Result<()> {
+    for p in paths {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+        if !dir.is_dir() {
+            return Err(user(format!("{}: folder {} does not exist", p.display(), dir.display())));
+        }
+        if p.is_dir() {
+            return Err(user(format!("{}: is a folder, expected a file name", p.display())));
+        }
+    }
+    Ok(())
+}
+
 fn is_user_error(e: &anyhow::Error) -> bool {
     e.chain().any(|c| c.is::<UserError>() || c.is::<fba::FbaError>() || c.is::<std::io::Error>())
 }

@@ -135,3 +135,33 @@ fn help_explains_the_terms() {
         assert!(s.contains(term), "{term}");
     }
 }
+
+#[test]
+fn outputs_in_a_missing_folder_are_refused_up_front_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let gone = dir.path().join("no-such-folder");
+    let joy = xface("joy.fap");
+    let joy = joy.to_str().unwrap();
+    let out = |name: &str| gone.join(name).to_str().unwrap().to_string();
+    let cases: Vec<Vec<String>> = vec![
+        vec!["fap".into(), "plot".into(), joy.into(), "-o".into(), out("c.png")],
+        vec!["fap".into(), "convert".into(), joy.into(), "-o".into(), out("c.json")],
+        vec!["animate".into(), joy.into(), "-o".into(), out("a.mp4")],
+        vec!["animate".into(), joy.into(), "--glb".into(), out("a.glb")],
+        vec!["animate".into(), joy.into(), "--peak-still".into(), out("p.png")],
+        vec!["animate".into(), joy.into(), "--arkit-csv".into(), out("w.csv")],
+        vec!["pose".into(), "--expression".into(), "joy".into(), "-o".into(), out("p.png")],
+    ];
+    for args in cases {
+        let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        let o = run(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+        assert!(e.contains("no-such-folder") && e.contains("does not exist"), "{args:?}: {e}");
+    }
+    assert!(!gone.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing written");
+    let o = run(&["animate", joy, "--peak-still", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("is a folder"), "{}", stderr(&o));
+}
