@@ -250,7 +250,11 @@ fn self_intersects(p: &[[f32; 2]]) -> bool {
     false
 }
 
-fn point_in_polygon(poly: &[[f32; 2]], p: [f32; 2]) -> bool {
+/// Even-odd test of `p` against the closed polygon `poly` (also used by the per-vertex paint).
+pub(crate) fn point_in_polygon(poly: &[[f32; 2]], p: [f32; 2]) -> bool {
+    if poly.len() < 3 {
+        return false;
+    }
     let mut inside = false;
     let mut j = poly.len() - 1;
     for i in 0..poly.len() {

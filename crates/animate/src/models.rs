@@ -284,10 +284,10 @@ impl FaceModel {
         let (skin, lip, brow) = (crate::albedo::SKIN, crate::albedo::LIP, crate::albedo::BROW);
         let es0 = self.fapu.es * 1024.0;
         let get = |f: FeaturePoint| pos.get(&f).copied();
-        let outer: Vec<[f32; 3]> =
+        let outer_xy: Vec<[f32; 2]> =
             [(8, 4), (8, 6), (8, 9), (8, 1), (8, 10), (8, 5), (8, 3), (8, 7), (8, 2), (8, 8)]
                 .iter()
-                .filter_map(|&(g, i)| get(fp(g, i)))
+                .filter_map(|&(g, i)| get(fp(g, i)).map(|p| [p[0], p[1]]))
                 .collect();
         let brows: Vec<[[f32; 3]; 2]> =
             [[(4, 6), (4, 4)], [(4, 4), (4, 2)], [(4, 1), (4, 3)], [(4, 3), (4, 5)]]
@@ -300,7 +300,7 @@ impl FaceModel {
         let colors = self.mesh.positions[..self.skin_vertices]
             .iter()
             .map(|p| {
-                if p[2] > back_z && point_in_polygon_xy(*p, &outer) {
+                if p[2] > back_z && crate::albedo::point_in_polygon(&outer_xy, [p[0], p[1]]) {
                     return lip;
                 }
                 if p[1] > lid_y {
@@ -589,22 +589,6 @@ fn push_eyeball(mesh: &mut FaceMesh, c: [f32; 3], r: f32) -> Vec<u32> {
 fn smooth(t: f32) -> f32 {
     let t = t.clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
-}
-
-fn point_in_polygon_xy(p: [f32; 3], poly: &[[f32; 3]]) -> bool {
-    if poly.len() < 3 {
-        return false;
-    }
-    let mut inside = false;
-    let mut j = poly.len() - 1;
-    for i in 0..poly.len() {
-        let (a, b) = (poly[i], poly[j]);
-        if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0] {
-            inside = !inside;
-        }
-        j = i;
-    }
-    inside
 }
 
 fn dist_to_segment_xy(p: [f32; 3], a: [f32; 3], b: [f32; 3]) -> f32 {

@@ -489,10 +489,7 @@ pub struct ScoreMapperArgs {
 }
 
 pub fn run_score(a: &ScoreMapperArgs) -> anyhow::Result<()> {
-    let (tm, name) = match &a.mapper {
-        Some(p) => (learn::TrackMapper::load(p).map_err(user)?, p.display().to_string()),
-        None => (learn::TrackMapper::builtin().context("loading the built-in mapper")?, "built-in".into()),
-    };
+    let (tm, name) = crate::cmd_map::load_mapper(a.mapper.as_deref())?;
     for dir in &a.corpora {
         for t in test_splits(&tm, &[], dir)? {
             println!(

@@ -96,12 +96,18 @@ pub fn read_track(path: &Path) -> anyhow::Result<Track> {
     serde_json::from_value(v).map_err(|e| user(format!("{}: not a track: {e}", path.display())))
 }
 
-pub fn run_map(a: &MapArgs) -> anyhow::Result<()> {
-    let track = read_track(&a.track)?;
-    let (mapper, model) = match &a.model {
+/// The mapper in `path` (`.json` or `.bin` from `train-mapper`), or the built-in one; with the name
+/// reports give it.
+pub fn load_mapper(path: Option<&std::path::Path>) -> anyhow::Result<(learn::TrackMapper, String)> {
+    Ok(match path {
         Some(p) => (learn::TrackMapper::load(p).map_err(user)?, p.display().to_string()),
         None => (learn::TrackMapper::builtin().context("loading the built-in mapper")?, "built-in".into()),
-    };
+    })
+}
+
+pub fn run_map(a: &MapArgs) -> anyhow::Result<()> {
+    let track = read_track(&a.track)?;
+    let (mapper, model) = load_mapper(a.model.as_deref())?;
     if !(track.fps.is_finite() && track.fps > 0.0) {
         return Err(user(format!(
             "{}: frame rate {} is not a positive number",

@@ -106,13 +106,7 @@ impl FapPath {
             let model = Box::new(recon::model::FaceModel3d::default_face());
             return Ok(FapPath::Camera { camera, model, source: c.display().to_string() });
         }
-        let (m, source) = match mapper {
-            Some(p) => (learn::TrackMapper::load(p).map_err(user)?, p.display().to_string()),
-            None => (
-                learn::TrackMapper::builtin().context("loading the built-in mapper")?,
-                "built-in".to_string(),
-            ),
-        };
+        let (m, source) = crate::cmd_map::load_mapper(mapper)?;
         Ok(FapPath::Mapper { mapper: Box::new(m), source })
     }
 
@@ -273,8 +267,7 @@ pub fn new_tracker(face: usize, irises: bool) -> anyhow::Result<Tracker> {
 /// The tracker for a whole file: as [`new_tracker`], recording the track for the offline smoother
 /// unless `smooth` is false.
 fn new_file_tracker(face: usize, irises: bool, smooth: bool) -> anyhow::Result<Tracker> {
-    let config = TrackerConfig { face, irises, smooth, ..TrackerConfig::default() };
-    Tracker::with_default_models(config).map_err(|e| user(format!("loading the tracker's models: {e}")))
+    crate::cmd_track::new_tracker_config(TrackerConfig { face, irises, smooth, ..TrackerConfig::default() })
 }
 
 /// Track every frame, then smooth the track if the tracker was configured to; a decoding error ends

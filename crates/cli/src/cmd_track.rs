@@ -137,7 +137,7 @@ pub fn new_tracker(kalman: bool, face: usize, irises: bool) -> anyhow::Result<Tr
     new_tracker_config(TrackerConfig { kalman, face, irises, ..TrackerConfig::default() })
 }
 
-fn new_tracker_config(config: TrackerConfig) -> anyhow::Result<Tracker> {
+pub fn new_tracker_config(config: TrackerConfig) -> anyhow::Result<Tracker> {
     Tracker::with_default_models(config).map_err(|e| user(format!("loading the tracker's models: {e}")))
 }
 

@@ -416,6 +416,12 @@ fn signed_distance(poly: &[[f32; 2]], x: f32, y: f32) -> f32 {
 /// ±this distance from the (dilated) lid polygon, so it moves continuously with the landmarks.
 const MASK_SOFTNESS: f32 = 3.0;
 
+/// A tap's bilinear weights applied to its four neighbours, lane by lane.
+#[inline(always)]
+fn blend(w: &[f32; 4], [a, b, c, d]: [[f32; LANES]; 4]) -> [f32; LANES] {
+    std::array::from_fn(|k| w[0] * a[k] + w[1] * b[k] + w[2] * c[k] + w[3] * d[k])
+}
+
 #[inline(always)]
 fn lanes(img: &[f32], at: usize) -> [f32; LANES] {
     img[at..at + LANES].try_into().expect("LANES values")
@@ -494,12 +500,7 @@ impl Patch {
             (lanes(&l.0, il), lanes(&r.0, ir), lanes(&l.0, il + ps), lanes(&r.0, ir + ps));
         let (m00, m10, m01, m11) =
             (lanes(&l.1, il), lanes(&r.1, ir), lanes(&l.1, il + ps), lanes(&r.1, ir + ps));
-        let (mut gp, mut gm) = ([0.0; LANES], [0.0; LANES]);
-        for k in 0..LANES {
-            gp[k] = t.w[0] * p00[k] + t.w[1] * p10[k] + t.w[2] * p01[k] + t.w[3] * p11[k];
-            gm[k] = t.w[0] * m00[k] + t.w[1] * m10[k] + t.w[2] * m01[k] + t.w[3] * m11[k];
-        }
-        (gp, gm)
+        (blend(&t.w, [p00, p10, p01, p11]), blend(&t.w, [m00, m10, m01, m11]))
     }
 
     /// Grey levels and mask weights of one tap for [`LANES`] neighbouring centres, the first at
@@ -511,12 +512,7 @@ impl Patch {
         let (p, m) = (&self.pix, &self.mask);
         let (p00, p10, p01, p11) = (lanes(p, i), lanes(p, i + 1), lanes(p, j), lanes(p, j + 1));
         let (m00, m10, m01, m11) = (lanes(m, i), lanes(m, i + 1), lanes(m, j), lanes(m, j + 1));
-        let (mut gp, mut gm) = ([0.0; LANES], [0.0; LANES]);
-        for k in 0..LANES {
-            gp[k] = t.w[0] * p00[k] + t.w[1] * p10[k] + t.w[2] * p01[k] + t.w[3] * p11[k];
-            gm[k] = t.w[0] * m00[k] + t.w[1] * m10[k] + t.w[2] * m01[k] + t.w[3] * m11[k];
-        }
-        (gp, gm)
+        (blend(&t.w, [p00, p10, p01, p11]), blend(&t.w, [m00, m10, m01, m11]))
     }
 
     /// [`at`](Self::at) at `N` points, lane by lane (positions and weights vectorisable round the
