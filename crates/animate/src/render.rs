@@ -24,6 +24,8 @@ use crate::mesh::{cross, dot, normalize, sub, FaceMesh};
 
 #[cfg(test)]
 mod reference;
+#[cfg(target_arch = "x86_64")]
+mod textured;
 
 /// A pinhole camera looking from `eye` at `target`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -402,14 +404,23 @@ fn quantise(c: f32) -> u8 {
 }
 
 /// The colour (linear 0..1, unclamped) of a triangle at pixel position (`px`, `py`).
-#[inline]
+///
+/// Not inlined: inlined into the resolve, the compiler packs its scalar arithmetic into vector
+/// registers whose unused lanes can hold denormals, and the assists that cost made the whole
+/// render 1.7× slower (measured).
+#[inline(never)]
 fn shade(tri: &TriSetup, mesh: &FaceMesh, px: f32, py: f32) -> [f32; 3] {
     let eval = |p: &[f32; 3]| p[0] * px + p[1] * py + p[2];
     let k = 1.0 / eval(&tri.z);
     let a = &tri.attr;
     if tri.textured {
+        let (u, v) = (eval(&a[0]) * k, eval(&a[1]) * k);
         let al = match &mesh.texture {
-            Some(tx) => tx.sample(eval(&a[0]) * k, eval(&a[1]) * k),
+            // SAFETY: SSE2 is in the x86-64 baseline.
+            #[cfg(target_arch = "x86_64")]
+            Some(tx) => unsafe { textured::sample(tx, u, v) },
+            #[cfg(not(target_arch = "x86_64"))]
+            Some(tx) => tx.sample(u, v),
             None => [1.0; 3],
         };
         let (shade, spec) = (eval(&a[2]) * k, eval(&a[3]) * k);
@@ -677,10 +688,18 @@ fn resolve<const N: usize>(
 #[inline]
 fn shade_run(tri: &TriSetup, mesh: &FaceMesh, px: f32, py: f32, out: &mut [u8]) {
     #[cfg(target_arch = "x86_64")]
-    if !tri.textured {
-        // SAFETY: SSE2 is in the x86-64 baseline.
-        unsafe { shade_run_sse2(tri, px, py, out) };
-        return;
+    match (&mesh.texture, tri.textured) {
+        (_, false) => {
+            // SAFETY: SSE2 is in the x86-64 baseline.
+            unsafe { shade_run_sse2(tri, px, py, out) };
+            return;
+        }
+        (Some(tex), true) => {
+            // SAFETY: as above.
+            unsafe { textured::shade_run_textured_sse2(tri, tex, px, py, out) };
+            return;
+        }
+        (None, true) => {}
     }
     for (k, out) in out.chunks_exact_mut(3).enumerate() {
         let c = shade(tri, mesh, px + k as f32, py);
@@ -967,6 +986,23 @@ mod tests {
             // SAFETY: SSE2 is in the x86-64 baseline.
             unsafe { shade_run_sse2(tri, px, py, &mut b) };
             assert_eq!(a, b);
+        }
+        // the textured triangles (lips, brows), the same way, also across the texture's wrap
+        let tex = model.mesh.texture.as_ref().expect("the canonical face is textured");
+        let textured: Vec<_> = r.tris.iter().filter(|t| t.textured).collect();
+        assert!(textured.len() > 50, "{} textured triangles", textured.len());
+        for tri in textured {
+            for (px, py) in [(tri.bbox[0], tri.bbox[2]), ((tri.bbox[0] + tri.bbox[1]) / 2, tri.bbox[2] + 1)] {
+                let (px, py) = (px as f32 + 0.5, py as f32 + 0.5);
+                let mut a = [0u8; 21];
+                for (k, o) in a.chunks_exact_mut(3).enumerate() {
+                    o.copy_from_slice(&shade(tri, &model.mesh, px + k as f32, py).map(quantise));
+                }
+                let mut b = [0u8; 21];
+                // SAFETY: SSE2 is in the x86-64 baseline.
+                unsafe { textured::shade_run_textured_sse2(tri, tex, px, py, &mut b) };
+                assert_eq!(a, b, "textured run at ({px}, {py})");
+            }
         }
     }
 }
