@@ -405,9 +405,9 @@ fn quantise(c: f32) -> u8 {
 
 /// The colour (linear 0..1, unclamped) of a triangle at pixel position (`px`, `py`).
 ///
-/// Not inlined: inlined into the resolve, the compiler packs its scalar arithmetic into vector
-/// registers whose unused lanes can hold denormals, and the assists that cost made the whole
-/// render 1.7× slower (measured).
+/// Not inlined: inlined into the resolve, the compiler packs its scalar arithmetic into pairs
+/// in vector registers, and the whole render ran 1.7× slower (measured; the packed multiply-adds
+/// took 60 % of the resolve, most likely assists on denormals in the unused lanes).
 #[inline(never)]
 fn shade(tri: &TriSetup, mesh: &FaceMesh, px: f32, py: f32) -> [f32; 3] {
     let eval = |p: &[f32; 3]| p[0] * px + p[1] * py + p[2];
