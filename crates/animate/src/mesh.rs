@@ -75,9 +75,35 @@ pub struct FaceMesh {
     pub texture: Option<Texture>,
     /// Per-vertex albedo (linear RGB 0..1), used when there is no texture.
     pub colors: Option<Vec<[f32; 3]>>,
+    /// Triangle ranges that each form a closed surface wound counter-clockwise seen from
+    /// outside (the added eyeballs): their back faces are always hidden behind their front
+    /// faces, so the renderer skips them. Every other triangle is drawn two-sided.
+    pub closed: Vec<std::ops::Range<u32>>,
 }
 
 impl FaceMesh {
+    /// Keep the triangles whose `keep` flag is set (missing flags count as `default`), with their
+    /// texture coordinates; closed surfaces keep the triangles left of them.
+    pub fn retain_triangles(&mut self, keep: &[bool], default: bool) {
+        let kept = |t: usize| keep.get(t).copied().unwrap_or(default);
+        // new index of each old triangle boundary: the number of kept triangles before it
+        let mut before = Vec::with_capacity(self.triangles.len() + 1);
+        before.push(0u32);
+        for t in 0..self.triangles.len() {
+            before.push(before[t] + kept(t) as u32);
+        }
+        for r in &mut self.closed {
+            *r = before[r.start as usize]..before[r.end as usize];
+        }
+        self.closed.retain(|r| !r.is_empty());
+        let mut flags = (0..self.triangles.len()).map(kept);
+        self.triangles.retain(|_| flags.next().unwrap_or(default));
+        if let Some(uvt) = &mut self.uv_triangles {
+            let mut flags = (0..uvt.len()).map(kept);
+            uvt.retain(|_| flags.next().unwrap_or(default));
+        }
+    }
+
     /// Check indices, finiteness and array lengths.
     pub fn validate(&self) -> Result<()> {
         let what = || format!("mesh {}", self.name);
@@ -110,6 +136,13 @@ impl FaceMesh {
                     format!("triangle {t} indexes a texture coordinate ≥ {m}"),
                 ));
             }
+        }
+        let nt = self.triangles.len() as u32;
+        if let Some(r) = self.closed.iter().find(|r| r.start > r.end || r.end > nt) {
+            return Err(AnimateError::invalid(
+                what(),
+                format!("closed surface of triangles {r:?} but there are {nt} triangles"),
+            ));
         }
         if let Some(c) = &self.colors {
             if c.len() != self.positions.len() {
@@ -415,6 +448,7 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<FaceMesh> {
         uv_triangles: has_uv.then_some(uv_triangles),
         uvs: if has_uv { uvs } else { Vec::new() },
         texture: None,
+        closed: vec![],
     };
     mesh.validate().map_err(|e| AnimateError::parse(path, 0, e.to_string()))?;
     Ok(mesh)
@@ -423,6 +457,23 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<FaceMesh> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn retaining_triangles_moves_the_closed_surfaces_with_them() {
+        let mut m = parse_obj(
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 3 2\nf 2 3 1\nf 3 1 2\nf 1 2 3\n",
+            Path::new("t.obj"),
+        )
+        .unwrap();
+        m.closed = vec![1..3, 3..5];
+        m.retain_triangles(&[true, false, true, false], true); // the fifth keeps the default
+        assert_eq!(m.triangles.len(), 3);
+        assert_eq!(m.closed, vec![1..2, 2..3]);
+        m.retain_triangles(&[true], false);
+        assert_eq!((m.triangles.len(), m.closed.len()), (1, 0), "emptied surfaces are dropped");
+        m.closed = vec![0..1, 0..2];
+        assert!(m.validate().is_err(), "a closed range past the last triangle is refused");
+    }
 
     #[test]
     fn parses_quads_negative_indices_and_uvs() {

@@ -393,12 +393,7 @@ impl FaceModel {
                 }
             }
         }
-        let mut k = keep.iter();
-        self.mesh.triangles.retain(|_| *k.next().unwrap_or(&true));
-        if let Some(uvt) = &mut self.mesh.uv_triangles {
-            let mut k = keep.iter();
-            uvt.retain(|_| *k.next().unwrap_or(&true));
-        }
+        self.mesh.retain_triangles(&keep, true);
     }
 
     /// A box around the face (skin vertices within 1.4 ES0 of the nose tip), for camera framing.
@@ -503,12 +498,7 @@ fn open_canonical_mouth_and_eyes(mesh: &mut FaceMesh) {
         .iter()
         .map(|t| !(inside(t, &INNER_LIPS) || inside(t, &RIGHT_EYE) || inside(t, &LEFT_EYE)))
         .collect();
-    let mut k = keep.iter();
-    mesh.triangles.retain(|_| *k.next().unwrap_or(&true));
-    if let Some(uvt) = &mut mesh.uv_triangles {
-        let mut k = keep.iter();
-        uvt.retain(|_| *k.next().unwrap_or(&true));
-    }
+    mesh.retain_triangles(&keep, true);
 }
 
 /// True if 2.2 and 2.3 are different vertices with no triangle joining upper and lower lip at the
@@ -529,6 +519,7 @@ fn push_eyeball(mesh: &mut FaceMesh, c: [f32; 3], r: f32) -> Vec<u32> {
     let polar_deg = [0.0f32, 7.0, 12.0, 17.0, 24.0, 29.0, 33.0, 45.0, 65.0, 90.0, 120.0, 150.0, 180.0];
     let seg = 20usize;
     let start = mesh.positions.len() as u32;
+    let first_triangle = mesh.triangles.len() as u32;
     let mut verts = vec![];
     for (ri, &th) in polar_deg.iter().enumerate() {
         let th = th.to_radians();
@@ -583,6 +574,7 @@ fn push_eyeball(mesh: &mut FaceMesh, c: [f32; 3], r: f32) -> Vec<u32> {
         let k1 = (k + 1) % seg as u32;
         push([ring_start(last - 1) + k, pole, ring_start(last - 1) + k1], mesh);
     }
+    mesh.closed.push(first_triangle..mesh.triangles.len() as u32);
     verts
 }
 

@@ -264,6 +264,11 @@ impl Renderer {
             if area.abs() < 1e-12 {
                 continue;
             }
+            // screen y points down, so a triangle wound counter-clockwise seen from outside
+            // faces the camera when its screen area is negative
+            if area > 0.0 && mesh.closed.iter().any(|r| r.contains(&(t as u32))) {
+                continue; // the back of a closed surface: always behind its front
+            }
             // Samples lie within half a pixel of the centre, so a pixel can be touched when its
             // centre is within that of the triangle's box.
             let minx = (a[0].min(b[0]).min(c[0]) - 0.5).floor().max(0.0);
@@ -879,6 +884,35 @@ mod tests {
                 let limit = if ss == 1 { 255 } else { 64 };
                 assert!(max <= limit, "{name} ss{ss}: largest difference {max}");
             }
+        }
+    }
+
+    #[test]
+    fn culling_the_backs_of_the_eyeballs_changes_no_pixel() {
+        let model = crate::FaceModel::canonical(data()).unwrap();
+        assert_eq!(model.mesh.closed.len(), 2, "two eyeballs");
+        let mut two_sided = model.mesh.clone();
+        two_sided.closed.clear();
+        let engine = crate::FapEngine::new(&model);
+        let cam = crate::player::face_camera(&model, 1.0);
+        // eyes turned to the limits, with the head pitched, turned and rolled and the jaw open
+        let poses: [&[(u8, f32)]; 4] = [
+            &[],
+            &[(23, 60000.0), (24, 60000.0), (25, -50000.0), (26, -50000.0)],
+            &[(23, -60000.0), (24, -60000.0), (25, 50000.0), (26, 50000.0), (49, 45000.0), (3, 400.0)],
+            &[(48, -30000.0), (49, -60000.0), (50, 20000.0), (23, 40000.0), (24, 40000.0)],
+        ];
+        for (k, pose) in poses.iter().enumerate() {
+            let mut frame = fba::FapFrame::default();
+            pose.iter().for_each(|&(n, v)| assert!(frame.set(n, v)));
+            let mut pos = vec![];
+            engine.deform(&frame, &mut pos);
+            let mut r = Renderer::new(RenderOptions { width: 256, height: 256, ..Default::default() });
+            let culled = r.render(&model.mesh, &pos, &cam);
+            let drawn = r.tris.len();
+            let full = r.render(&two_sided, &pos, &cam);
+            assert!(drawn + 150 < r.tris.len(), "pose {k}: {drawn} of {} triangles drawn", r.tris.len());
+            assert!(culled == full, "pose {k}: culling changed the image");
         }
     }
 

@@ -172,6 +172,7 @@ pub fn parse_wfm(text: &str, path: &Path) -> Result<CandideModel> {
         uv_triangles: None,
         texture: None,
         colors: None,
+        closed: vec![],
     };
     mesh.validate()?;
     Ok(CandideModel { mesh, animation_units, shape_units })

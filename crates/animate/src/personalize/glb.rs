@@ -126,6 +126,7 @@ pub fn read_glb_model(path: &Path) -> Result<FaceModel> {
         uv_triangles: None,
         texture: None,
         colors: None,
+        closed: vec![],
     };
     if let Some(a) = attr("TEXCOORD_0") {
         let uv = floats(a, 2)?;

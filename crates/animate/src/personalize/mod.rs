@@ -691,12 +691,7 @@ fn skin_of(
     }
     mesh.positions.truncate(m.skin_vertices);
     let keep: Vec<bool> = mesh.triangles.iter().map(|t| t.iter().all(|&v| v < n)).collect();
-    let mut k = keep.iter();
-    mesh.triangles.retain(|_| *k.next().unwrap_or(&false));
-    if let Some(uvt) = &mut mesh.uv_triangles {
-        let mut k = keep.iter();
-        uvt.retain(|_| *k.next().unwrap_or(&false));
-    }
+    mesh.retain_triangles(&keep, false); // the eyeballs go (rebuilt on the personal face)
     if let Some(c) = &mut mesh.colors {
         c.truncate(m.skin_vertices);
     }
