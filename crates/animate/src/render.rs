@@ -16,7 +16,9 @@
 //! and no sample is lost or drawn twice), the four samples of a pixel in one SSE2 register on
 //! x86-64; 1/w and every attribute × 1/w are planes over the screen, so a pixel costs one
 //! reciprocal (perspective-correct shading); runs of pixels that see a single triangle are
-//! shaded four at a time. No value depends on the tiling, and the code is single-threaded and
+//! shaded four at a time, textured ones too (`render/textured.rs`: the same bytes as the scalar
+//! path); the back faces of closed surfaces (the eyeballs, [`FaceMesh::closed`]) are skipped,
+//! every other triangle is two-sided. No value depends on the tiling, and the code is single-threaded and
 //! free of hashing, so the output is bit-for-bit deterministic for the same input. The renderer
 //! it replaced is kept in `render/reference.rs` as the test reference and bench baseline.
 
