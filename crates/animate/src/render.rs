@@ -639,6 +639,9 @@ fn resolve<const N: usize>(
 ) {
     let [x0, y0, tw, th] = tile;
     let bg = background.map(|c| c as f32 / 255.0);
+    // up to 2 × 2 samples, the mean offset of every subset of samples, looked up by its bit mask
+    let means: Option<[[f32; 3]; 16]> =
+        (N <= 4).then(|| std::array::from_fn(|mask| mean_of(offsets, mask as u32)));
     for y in 0..th {
         let py = (y0 + y) as f32 + 0.5;
         let out = &mut rgb[((y0 + y) * w + x0) * 3..((y0 + y) * w + x0 + tw) * 3];
@@ -668,17 +671,13 @@ fn resolve<const N: usize>(
                     continue;
                 }
                 let id = s[j];
-                let (mut sx, mut sy, mut m) = (0.0f32, 0.0f32, 0.0f32);
-                for (i, o) in offsets.iter().enumerate().skip(j) {
-                    if s[i] == id {
-                        done |= 1 << i;
-                        sx += o[0];
-                        sy += o[1];
-                        m += 1.0;
-                    }
-                }
-                let c =
-                    if id == NONE { bg } else { shade(&tris[id as usize], mesh, px + sx / m, py + sy / m) };
+                let mask = (j..N).filter(|&i| s[i] == id).fold(0u32, |m, i| m | 1 << i);
+                done |= mask;
+                let [mx, my, m] = match &means {
+                    Some(t) => t[mask as usize],
+                    None => mean_of(offsets, mask),
+                };
+                let c = if id == NONE { bg } else { shade(&tris[id as usize], mesh, px + mx, py + my) };
                 for ch in 0..3 {
                     acc[ch] += c[ch].clamp(0.0, 1.0) * m;
                 }
@@ -688,6 +687,17 @@ fn resolve<const N: usize>(
             x += 1;
         }
     }
+}
+
+/// The mean offset of the samples in bit `mask`, and their number.
+fn mean_of(offsets: &[[f32; 2]], mask: u32) -> [f32; 3] {
+    let (mut sx, mut sy, mut m) = (0.0f32, 0.0f32, 0.0f32);
+    for (_, o) in offsets.iter().enumerate().filter(|(i, _)| mask & (1 << i) != 0) {
+        sx += o[0];
+        sy += o[1];
+        m += 1.0;
+    }
+    [sx / m, sy / m, m]
 }
 
 /// Shade the pixels `out` (RGB, left to right from pixel centre `px`) of row `py`, all inside
@@ -890,7 +900,9 @@ mod tests {
     }
 
     #[test]
-    fn culling_the_backs_of_the_eyeballs_changes_no_pixel() {
+    fn culling_the_backs_of_the_eyeballs_changes_no_pixel_visibly() {
+        // A sample on an eyeball's silhouette sees its front and back faces at the same depth, and
+        // rounding decided which one won it: there (only) the culled image may differ, by a level.
         let model = crate::FaceModel::canonical(data()).unwrap();
         assert_eq!(model.mesh.closed.len(), 2, "two eyeballs");
         let mut two_sided = model.mesh.clone();
@@ -904,17 +916,33 @@ mod tests {
             &[(23, -60000.0), (24, -60000.0), (25, 50000.0), (26, 50000.0), (49, 45000.0), (3, 400.0)],
             &[(48, -30000.0), (49, -60000.0), (50, 20000.0), (23, 40000.0), (24, 40000.0)],
         ];
-        for (k, pose) in poses.iter().enumerate() {
-            let mut frame = fba::FapFrame::default();
-            pose.iter().for_each(|&(n, v)| assert!(frame.set(n, v)));
+        let mut frames: Vec<fba::FapFrame> = poses
+            .iter()
+            .map(|pose| {
+                let mut frame = fba::FapFrame::default();
+                pose.iter().for_each(|&(n, v)| assert!(frame.set(n, v)));
+                frame
+            })
+            .collect();
+        // and a real stream whose eyes and head move (Xface's anger)
+        let (seq, _) =
+            fba::fapfile::read(&data().join("fap/xface/anger.fap"), fba::ReadOptions { lenient: true })
+                .unwrap();
+        frames.extend(crate::player::held_frames(&seq).into_iter().step_by(3));
+        for (k, frame) in frames.iter().enumerate() {
             let mut pos = vec![];
-            engine.deform(&frame, &mut pos);
+            engine.deform(frame, &mut pos);
             let mut r = Renderer::new(RenderOptions { width: 256, height: 256, ..Default::default() });
             let culled = r.render(&model.mesh, &pos, &cam);
             let drawn = r.tris.len();
             let full = r.render(&two_sided, &pos, &cam);
-            assert!(drawn + 150 < r.tris.len(), "pose {k}: {drawn} of {} triangles drawn", r.tris.len());
-            assert!(culled == full, "pose {k}: culling changed the image");
+            assert!(drawn + 150 < r.tris.len(), "frame {k}: {drawn} of {} triangles drawn", r.tris.len());
+            let (max, big, _) = difference(&culled, &full);
+            let changed = culled.rgb.chunks(3).zip(full.rgb.chunks(3)).filter(|(a, b)| a != b).count();
+            assert!(
+                max <= 2 && big == 0 && changed <= 3,
+                "frame {k}: {changed} pixels changed, by up to {max}"
+            );
         }
     }
 
