@@ -1,6 +1,7 @@
 //! ERT landmark speed (issue 3 target: ≤ 0.4 ms per face on one core; dlib ≈ 0.8 ms) and model load time.
 //!
-//! Run: `cargo bench -p track --bench ert`. Needs dlib's model (Debian `libdlib-data`) and the LFPW
+//! Run: `cargo bench -p track --bench ert`. It first prints the default (pipelined) evaluator against
+//! the previous (blocked) one, interleaved in rounds on thread CPU time, with the ratio. Needs dlib's model (Debian `libdlib-data`) and the LFPW
 //! image of the conformance fixture; skips with a message if either is missing.
 //!
 //! Two groups: `ert` is criterion's usual wall-clock time; `ert_cpu` measures the benchmark thread's
@@ -12,10 +13,10 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use image::GrayImage;
-use track::ert::{face_box_from_dlib, grey_like_dlib, ShapePredictor};
-use track::FaceBox;
+use track::ert::{face_box_from_dlib, grey_like_dlib, Evaluator, ShapePredictor};
+use track::{FaceBox, Landmarks68};
 
 fn data_dir() -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/landmarks/lfpw-train")).to_path_buf()
@@ -41,6 +42,10 @@ fn bench_ert<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     let Some((model, sp, grey, face)) = setup() else { return };
     let mut g = c.benchmark_group(group);
     g.bench_function("predict_one_face", |b| b.iter(|| sp.predict(std::hint::black_box(&grey), &face)));
+    let mut out = Landmarks68 { points: Vec::new() };
+    g.bench_function("predict_one_face_blocked_baseline", |b| {
+        b.iter(|| sp.predict_into_with(std::hint::black_box(&grey), &face, &mut out, Evaluator::Blocked))
+    });
     g.sample_size(10).measurement_time(Duration::from_secs(8));
     g.bench_function("load_68_model", |b| b.iter(|| ShapePredictor::load(&model).expect("load")));
     g.finish();
@@ -106,4 +111,57 @@ criterion_group! {
     config = Criterion::default().with_measurement(ThreadCpu);
     targets = cpu
 }
-criterion_main!(wall_benches, cpu_benches);
+/// The pipelined evaluator against the previous (blocked) one, interleaved in rounds so that both see
+/// the same machine load: thread CPU time per face, median over rounds, and the ratio. Both must give
+/// the same bits (checked).
+fn interleaved_ab() {
+    let Some((_, sp, grey, face)) = setup() else { return };
+    const ROUNDS: usize = 41;
+    const FACES: usize = 200;
+    let mut a = Landmarks68 { points: Vec::new() };
+    let mut b = Landmarks68 { points: Vec::new() };
+    sp.predict_into_with(&grey, &face, &mut a, Evaluator::Pipelined);
+    sp.predict_into_with(&grey, &face, &mut b, Evaluator::Blocked);
+    assert_eq!(a.points, b.points, "evaluators disagree");
+    let time = |e: Evaluator, out: &mut Landmarks68| {
+        let t0 = thread_cpu_ns();
+        for _ in 0..FACES {
+            sp.predict_into_with(std::hint::black_box(&grey), &face, out, e);
+        }
+        (thread_cpu_ns() - t0) as f64 / FACES as f64 / 1e6
+    };
+    let (mut new, mut old, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    for r in 0..ROUNDS {
+        // Alternate which goes first so neither always runs on a warm cache.
+        let (n, o) = if r % 2 == 0 {
+            let n = time(Evaluator::Pipelined, &mut a);
+            (n, time(Evaluator::Blocked, &mut b))
+        } else {
+            let o = time(Evaluator::Blocked, &mut b);
+            (time(Evaluator::Pipelined, &mut a), o)
+        };
+        new.push(n);
+        old.push(o);
+        ratio.push(o / n);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "ert interleaved A/B ({ROUNDS} rounds × {FACES} faces, thread CPU): pipelined {:.3} ms/face, \
+         blocked baseline {:.3} ms/face, speed-up median {:.2}× (min {:.2}×, max {:.2}×)",
+        median(&mut new),
+        median(&mut old),
+        median(&mut ratio),
+        ratio[0],
+        ratio[ROUNDS - 1]
+    );
+}
+
+fn main() {
+    interleaved_ab();
+    wall_benches();
+    cpu_benches();
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -37,14 +37,38 @@
 //!
 //! ## Speed
 //!
-//! The leaves (65 MB, one 544-byte increment read per tree, 7500 trees) dominate: trees are traversed
-//! in blocks with their leaves prefetched, then summed with the shape held in registers (AVX when the
-//! CPU has it), from huge-page-backed storage. `cargo bench -p track --bench ert` reports wall and
-//! thread-CPU time per face and for loading; `bench/dlib_landmark_speed.py` times dlib on the same face.
-//! The evaluation is memory-bound: `perf` puts three quarters of it in the leaf sums, mostly waiting
-//! on the leaf prefetches (≈ 67 500 cache lines per face); summing with AVX-512 (128 floats per
-//! block instead of 64) measured no different (0.38–0.41 ms of thread CPU time per face either way on
-//! the LFPW fixture face, shared machine), so it is not used.
+//! The leaves dominate: 65 MB of them, one 544-byte shape increment (136 f32, 9 cache lines) read
+//! per tree, 7500 trees, so ≈ 4 MB and 67 500 cache lines per face — twice the L2 cache, so every
+//! face streams them from L3 or memory. `perf` (cpu-clock samples; the VM has no hardware counters)
+//! puts ~85% of a prediction in the leaf loop and almost all of that on the leaf prefetches waiting
+//! for a free fill buffer; pixel sampling is ~5%, the similarity fits less. The evaluator is therefore
+//! arranged for memory-level parallelism:
+//!
+//! * per cascade level, one software-pipelined pass: tree `t + 8` is traversed and the first line
+//!   of its leaf prefetched while tree `t`'s leaf is added, so misses are always in flight and the
+//!   traversal and sums run in their shadow (the hardware's L2 streamer fetches the rest of each
+//!   leaf: prefetching all 9 lines measured slower, the lines then queue for L1 fill buffers);
+//! * the whole shape stays in registers across the level (9 registers with AVX-512, chosen at run
+//!   time; AVX and baseline builds of the same code otherwise);
+//! * the leaves live in huge-page-backed storage (one TLB entry per 2 MiB instead of a miss per
+//!   leaf).
+//!
+//! `cargo bench -p track --bench ert` first runs the pipelined evaluator against the previous one
+//! (64 trees traversed and prefetched, then summed; kept as [`Evaluator::Blocked`]) interleaved in
+//! rounds on thread CPU time, then criterion's wall and thread-CPU groups (prediction, model load);
+//! `bench/dlib_landmark_speed.py` times dlib on the same face. Measured 2026-12-15 on the shared
+//! 2-core machine (load average ≈ 5.5): 0.32 ms per face against 0.38 ms for the previous evaluator
+//! in the same run (1.18× median over 41 rounds).
+//!
+//! **Why the leaves stay f32.** Quantising them (e.g. i16 with a per-leaf scale) would halve the
+//! bytes, but the predictor is chaotic at the pixel level: every feature pixel is rounded to the
+//! nearest pixel and compared against hard thresholds, so a shape error far below a pixel moves a
+//! few sampled pixels, flips splits, and later levels pick other leaves. Measured on the dlib
+//! fixture (20 faces, 1360 points, per-leaf scale, the same evaluator): 16-bit leaves (rms error
+//! 2e-8 in the normalised frame, ~1e-4 px per level) put 454 points more than 0.05 px from dlib's
+//! (max 1.5 px); 20-bit 190 points; even 24-bit block floating point 8 points (max 0.063 px). Only
+//! dlib's own f32 values, added in dlib's order, reproduce dlib within 0.05 px, so the evaluator
+//! keeps them bit for bit and gains speed from memory-level parallelism instead.
 //!
 //! ## Grey conversion
 //!
@@ -65,6 +89,9 @@ use crate::landmarks::{FaceBox, Landmarks68, Point2};
 
 /// Where Debian's `libdlib-data` installs dlib's 68-point model.
 pub const DEFAULT_MODEL_PATH: &str = "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
+
+/// How many trees ahead of the one being summed the pipelined evaluator traverses and prefetches.
+const LEAD: usize = 8;
 
 /// Number of landmarks the predictor must have (the iBUG 68-point scheme).
 const PARTS: usize = Landmarks68::COUNT;
@@ -109,6 +136,16 @@ struct Cascade {
     leaf_base: usize,
     trees: usize,
     splits_per_tree: usize,
+}
+
+/// Which leaf evaluator [`ShapePredictor::predict_into_with`] runs (same bits either way).
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Evaluator {
+    /// The default: traversal, prefetch and leaf sums software-pipelined tree by tree.
+    Pipelined,
+    /// The previous evaluator: 64 trees traversed and prefetched, then their leaves summed.
+    Blocked,
 }
 
 /// dlib's ERT face shape predictor (68 landmarks), loaded from its `.dat` file.
@@ -301,7 +338,20 @@ impl ShapePredictor {
 
     /// [`predict`](Self::predict) into an existing [`Landmarks68`], reusing its allocation.
     pub fn predict_into(&self, image: &GrayImage, face: &FaceBox, out: &mut Landmarks68) {
-        let shape = self.fit(image, face);
+        self.predict_into_with(image, face, out, Evaluator::Pipelined);
+    }
+
+    /// [`predict_into`](Self::predict_into) with a chosen leaf evaluator — for the A/B speed bench
+    /// (`benches/ert.rs`) and the bit-identity tests; both give the same bits.
+    #[doc(hidden)]
+    pub fn predict_into_with(
+        &self,
+        image: &GrayImage,
+        face: &FaceBox,
+        out: &mut Landmarks68,
+        evaluator: Evaluator,
+    ) {
+        let shape = self.fit(image, face, evaluator);
         let [l, t, r, b] = dlib_corners(face);
         let (sx, sy) = (r - l, b - t);
         out.points.clear();
@@ -311,7 +361,7 @@ impl ShapePredictor {
     }
 
     /// Run the cascade; returns the shape in the box's normalised frame.
-    fn fit(&self, image: &GrayImage, face: &FaceBox) -> [f32; SHAPE_LEN] {
+    fn fit(&self, image: &GrayImage, face: &FaceBox, evaluator: Evaluator) -> [f32; SHAPE_LEN] {
         let [l, t, r, b] = dlib_corners(face);
         let (sx, sy) = (r - l, b - t);
         let (w, h) = (image.width() as u64, image.height() as u64);
@@ -337,9 +387,81 @@ impl ShapePredictor {
                     0
                 };
             }
-            Self::accumulate(cascade, &self.leaves[cascade.leaf_base..], &values, &mut shape);
+            let leaves = &self.leaves[cascade.leaf_base..];
+            match evaluator {
+                Evaluator::Pipelined => Self::accumulate(cascade, leaves, &values, &mut shape),
+                Evaluator::Blocked => Self::accumulate_blocked(cascade, leaves, &values, &mut shape),
+            }
         }
         shape
+    }
+
+    /// Evaluate every tree of a cascade level and add its leaf to `shape`, in tree order (dlib's order,
+    /// so the f32 sums are bit-identical), software-pipelined: while tree `t`'s leaf is added, tree
+    /// `t + LEAD` is traversed and its leaf prefetched, so the memory system always has leaf lines in
+    /// flight and the traversal and sums run in its shadow.
+    #[inline]
+    fn accumulate(cascade: &Cascade, leaves: &[f32], values: &[u8], shape: &mut [f32; SHAPE_LEN]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F (checked just above).
+                unsafe { Self::accumulate_avx512(cascade, leaves, values, shape) };
+                return;
+            }
+            if std::arch::is_x86_feature_detected!("avx") {
+                // SAFETY: the CPU supports AVX (checked just above).
+                unsafe { Self::accumulate_avx(cascade, leaves, values, shape) };
+                return;
+            }
+        }
+        Self::accumulate_body(cascade, leaves, values, shape);
+    }
+
+    /// [`accumulate`](Self::accumulate) compiled for AVX-512F (the whole shape fits in 9 registers).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn accumulate_avx512(
+        cascade: &Cascade,
+        leaves: &[f32],
+        values: &[u8],
+        shape: &mut [f32; SHAPE_LEN],
+    ) {
+        Self::accumulate_body(cascade, leaves, values, shape);
+    }
+
+    /// [`accumulate`](Self::accumulate) compiled for AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn accumulate_avx(cascade: &Cascade, leaves: &[f32], values: &[u8], shape: &mut [f32; SHAPE_LEN]) {
+        Self::accumulate_body(cascade, leaves, values, shape);
+    }
+
+    #[inline(always)]
+    fn accumulate_body(cascade: &Cascade, leaves: &[f32], values: &[u8], shape: &mut [f32; SHAPE_LEN]) {
+        const RING: usize = 16;
+        const _: () = assert!(LEAD < RING);
+        let ns = cascade.splits_per_tree;
+        let leaf_stride = (ns + 1) * SHAPE_LEN;
+        let n = cascade.trees;
+        let mut ring = [0usize; RING];
+        let mut acc = *shape;
+        for t in 0..n + LEAD {
+            if t < n {
+                let off =
+                    t * leaf_stride + leaf_index(&cascade.splits[t * ns..(t + 1) * ns], values) * SHAPE_LEN;
+                prefetch_head(&leaves[off..off + SHAPE_LEN]);
+                ring[t % RING] = off;
+            }
+            if t >= LEAD {
+                let off = ring[(t - LEAD) % RING];
+                let leaf: &[f32; SHAPE_LEN] = leaves[off..off + SHAPE_LEN].try_into().expect("one leaf");
+                for (a, v) in acc.iter_mut().zip(leaf) {
+                    *a += v;
+                }
+            }
+        }
+        *shape = acc;
     }
 
     /// Evaluate every tree of a cascade level and add its leaf to `shape`, in tree order (dlib's order,
@@ -347,26 +469,31 @@ impl ShapePredictor {
     /// traversed and its leaf prefetched, then the leaves are summed — the leaves (4 MB per level) are
     /// what costs, and this hides their memory latency.
     #[inline]
-    fn accumulate(cascade: &Cascade, leaves: &[f32], values: &[u8], shape: &mut [f32; SHAPE_LEN]) {
+    fn accumulate_blocked(cascade: &Cascade, leaves: &[f32], values: &[u8], shape: &mut [f32; SHAPE_LEN]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx") {
             // SAFETY: the CPU supports AVX (checked just above).
-            unsafe { Self::accumulate_avx(cascade, leaves, values, shape) };
+            unsafe { Self::accumulate_blocked_avx(cascade, leaves, values, shape) };
             return;
         }
-        Self::accumulate_body::<32>(cascade, leaves, values, shape);
+        Self::accumulate_blocked_body::<32>(cascade, leaves, values, shape);
     }
 
-    /// [`accumulate`](Self::accumulate) compiled for AVX: 256-bit adds, 64 floats (8 registers) per
+    /// [`accumulate_blocked`](Self::accumulate_blocked) compiled for AVX: 256-bit adds, 64 floats (8 registers) per
     /// column block. Same operations in the same order, so the same bits.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    unsafe fn accumulate_avx(cascade: &Cascade, leaves: &[f32], values: &[u8], shape: &mut [f32; SHAPE_LEN]) {
-        Self::accumulate_body::<64>(cascade, leaves, values, shape);
+    unsafe fn accumulate_blocked_avx(
+        cascade: &Cascade,
+        leaves: &[f32],
+        values: &[u8],
+        shape: &mut [f32; SHAPE_LEN],
+    ) {
+        Self::accumulate_blocked_body::<64>(cascade, leaves, values, shape);
     }
 
     #[inline(always)]
-    fn accumulate_body<const W: usize>(
+    fn accumulate_blocked_body<const W: usize>(
         cascade: &Cascade,
         leaves: &[f32],
         values: &[u8],
@@ -433,6 +560,20 @@ impl ShapePredictor {
     }
 }
 
+/// The leaf (0-based, in dlib's order) that a tree with these breadth-first `splits` reaches:
+/// `a − b > thresh` goes left.
+#[inline(always)]
+fn leaf_index(splits: &[Split], values: &[u8]) -> usize {
+    let ns = splits.len();
+    let mut i = 0usize;
+    while i < ns {
+        let s = splits[i];
+        let go_left = (values[s.idx1 as usize] as f32 - values[s.idx2 as usize] as f32) > s.thresh;
+        i = 2 * i + 2 - go_left as usize;
+    }
+    i - ns
+}
+
 /// `floor(v)` as an integer (libm's `floor` is a call on baseline x86-64); values beyond ±2^61 and NaN
 /// give `i64::MIN`, which every bounds check rejects.
 #[inline(always)]
@@ -489,6 +630,18 @@ fn leaf_storage(n: usize) -> Vec<f32> {
         }
     }
     v
+}
+
+/// Hint the CPU to fetch the cache line holding `data[0]` into L1 (a no-op where unsupported).
+#[inline(always)]
+fn prefetch_head(data: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: prefetch never faults and the pointer is inside `data` (non-empty: a leaf).
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(data.as_ptr() as *const i8)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = data;
 }
 
 /// Hint the CPU to fetch `data` into cache (a no-op where unsupported).

@@ -309,7 +309,8 @@ proptest::proptest! {
 
 #[test]
 fn every_accumulate_path_gives_the_same_bits() {
-    // 3 cascades × 70 trees of depth 2 (more than one 64-tree block) with pseudo-random leaves.
+    // 3 cascades × 70 trees of depth 2 (more than one 64-tree block of the blocked evaluator) and one
+    // of 3 trees (fewer than the pipelined evaluator's lead), with pseudo-random leaves.
     let mut m = Model::simple();
     let mut state = 0x9e37_79b9_7f4a_7c15u64;
     let mut rnd = move || {
@@ -318,9 +319,10 @@ fn every_accumulate_path_gives_the_same_bits() {
         state ^= state << 17;
         (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
     };
-    m.forests = (0..3)
-        .map(|_| {
-            (0..70)
+    m.forests = [70, 70, 70, 3]
+        .into_iter()
+        .map(|trees| {
+            (0..trees)
                 .map(|t| {
                     let splits = vec![(0, 1, rnd() * 50.0), (1, 0, rnd() * 50.0), ((t % 2) as u64, 1, rnd())];
                     let leaves = (0..4).map(|_| (0..SHAPE_LEN).map(|_| rnd() * 1e-3).collect()).collect();
@@ -329,8 +331,8 @@ fn every_accumulate_path_gives_the_same_bits() {
                 .collect()
         })
         .collect();
-    m.anchors = vec![vec![0, 1]; 3];
-    m.deltas = vec![vec![[0.1, 0.0], [0.0, 0.05]]; 3];
+    m.anchors = vec![vec![0, 1]; 4];
+    m.deltas = vec![vec![[0.1, 0.0], [0.0, 0.05]]; 4];
     let sp = load(&m).unwrap();
     for (v0, v1) in [(0u8, 0u8), (200, 10), (10, 200), (128, 127)] {
         let values = [v0, v1];
@@ -339,9 +341,13 @@ fn every_accumulate_path_gives_the_same_bits() {
             let mut a = sp.initial_shape;
             let mut b = sp.initial_shape;
             let mut d = sp.initial_shape;
+            let mut e = sp.initial_shape;
+            let mut f = sp.initial_shape;
             ShapePredictor::accumulate(c, leaves, &values, &mut a);
-            ShapePredictor::accumulate_body::<32>(c, leaves, &values, &mut b);
-            ShapePredictor::accumulate_body::<64>(c, leaves, &values, &mut d);
+            ShapePredictor::accumulate_blocked_body::<32>(c, leaves, &values, &mut b);
+            ShapePredictor::accumulate_blocked_body::<64>(c, leaves, &values, &mut d);
+            ShapePredictor::accumulate_blocked(c, leaves, &values, &mut e);
+            ShapePredictor::accumulate_body(c, leaves, &values, &mut f);
             // Reference: tree by tree, coordinate by coordinate.
             let mut r = sp.initial_shape;
             for t in 0..c.trees {
@@ -361,6 +367,8 @@ fn every_accumulate_path_gives_the_same_bits() {
             assert_eq!(bits(&a), bits(&r));
             assert_eq!(bits(&b), bits(&r));
             assert_eq!(bits(&d), bits(&r));
+            assert_eq!(bits(&e), bits(&r));
+            assert_eq!(bits(&f), bits(&r));
         }
     }
 }
