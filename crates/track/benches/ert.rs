@@ -1,8 +1,9 @@
 //! ERT landmark speed (issue 3 target: ≤ 0.4 ms per face on one core; dlib ≈ 0.8 ms) and model load time.
 //!
 //! Run: `cargo bench -p track --bench ert`. It first prints the default (pipelined) evaluator against
-//! the previous (blocked) one, interleaved in rounds on thread CPU time, with the ratio. Needs dlib's model (Debian `libdlib-data`) and the LFPW
-//! image of the conformance fixture; skips with a message if either is missing.
+//! the previous (blocked) one, interleaved in rounds on thread CPU time, with the ratio. Needs dlib's
+//! model (Debian `libdlib-data`) and the LFPW image of the conformance fixture; skips with a message
+//! if either is missing.
 //!
 //! Two groups: `ert` is criterion's usual wall-clock time; `ert_cpu` measures the benchmark thread's
 //! CPU time (`CLOCK_THREAD_CPUTIME_ID`, Linux), which stays meaningful on a loaded machine where the

@@ -67,7 +67,52 @@ fn dlib_model_structure() {
 #[test]
 fn matches_dlib_within_0_05_px() {
     let Some(sp) = model() else { return };
-    // `ERT_DLIB_FIXTURE` points the test at a bigger, uncommitted fixture made by the same script
+    let fixture = load_fixture();
+    let c = compare(&sp, &fixture);
+    println!(
+        "ERT vs dlib {} on {} faces / {} points: rounded like dlib: max {:.3} px mean {:.4} px; \
+         unrounded vs dlib's C++ before rounding: max {:.2e} px mean {:.2e} px",
+        fixture.dlib_version,
+        fixture.faces.len(),
+        c.points,
+        c.max_rounded,
+        c.mean_rounded,
+        c.max_unrounded,
+        c.mean_unrounded
+    );
+    assert!(
+        c.failures.is_empty(),
+        "{} points off by more than 0.05 px:\n{}",
+        c.failures.len(),
+        c.failures.join("\n")
+    );
+}
+
+/// Why the evaluator keeps dlib's f32 leaves (module doc of `track::ert`): leaves quantised to 16
+/// bits with one scale per leaf — an error of ~1e-4 px per cascade level — already move feature
+/// pixels across rounding boundaries, flip splits and put points well beyond 0.05 px from dlib's.
+/// Prints the figures for 16, 20 and 24 bits.
+#[test]
+fn quantised_leaves_do_not_reproduce_dlib() {
+    let Some(sp) = model() else { return };
+    let fixture = load_fixture();
+    for bits in [16, 20, 24] {
+        let c = compare(&sp.with_quantised_leaves(bits), &fixture);
+        println!(
+            "{bits}-bit leaves: {} of {} points more than 0.05 px from dlib; unrounded max {:.3} px mean {:.4} px",
+            c.failures.len(),
+            c.points,
+            c.max_unrounded,
+            c.mean_unrounded
+        );
+        if bits == 16 {
+            assert!(c.failures.len() > 10 && c.max_unrounded > 0.2, "16-bit leaves reproduce dlib after all");
+        }
+    }
+}
+
+fn load_fixture() -> Fixture {
+    // `ERT_DLIB_FIXTURE` points the tests at a bigger, uncommitted fixture made by the same script
     // (`--count N --out FILE`), for one-off full measurements.
     let fixture_path = std::env::var("ERT_DLIB_FIXTURE").unwrap_or_else(|_| {
         concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/ert_dlib_reference.json").to_string()
@@ -75,7 +120,21 @@ fn matches_dlib_within_0_05_px() {
     let text = std::fs::read_to_string(&fixture_path).unwrap_or_else(|e| panic!("{fixture_path}: {e}"));
     let fixture: Fixture = serde_json::from_str(&text).expect("fixture JSON");
     assert!(fixture.faces.len() >= 20, "fixture has {} faces", fixture.faces.len());
+    fixture
+}
 
+/// Our landmarks against dlib's on every fixture face.
+struct Comparison {
+    points: usize,
+    max_rounded: f64,
+    mean_rounded: f64,
+    max_unrounded: f64,
+    mean_unrounded: f64,
+    /// Points more than 0.05 px from dlib's (rounded or unrounded).
+    failures: Vec<String>,
+}
+
+fn compare(sp: &ShapePredictor, fixture: &Fixture) -> Comparison {
     let (mut n, mut sum, mut max_rounded, mut max_unrounded, mut sum_unrounded) =
         (0usize, 0f64, 0f64, 0f64, 0f64);
     let mut failures = Vec::new();
@@ -109,20 +168,14 @@ fn matches_dlib_within_0_05_px() {
             }
         }
     }
-    println!(
-        "ERT vs dlib {} on {} faces / {n} points: rounded like dlib: max {max_rounded:.3} px mean {:.4} px; \
-         unrounded vs dlib's C++ before rounding: max {max_unrounded:.2e} px mean {:.2e} px",
-        fixture.dlib_version,
-        fixture.faces.len(),
-        sum / n as f64,
-        sum_unrounded / n as f64
-    );
-    assert!(
-        failures.is_empty(),
-        "{} points off by more than 0.05 px:\n{}",
-        failures.len(),
-        failures.join("\n")
-    );
+    Comparison {
+        points: n,
+        max_rounded,
+        mean_rounded: sum / n as f64,
+        max_unrounded,
+        mean_unrounded: sum_unrounded / n as f64,
+        failures,
+    }
 }
 
 /// Not a test: the decoder half of `bench/dlib_reference.py`. Writes every image of `ERT_DECODE_SRC`

@@ -64,7 +64,8 @@
 //! bytes, but the predictor is chaotic at the pixel level: every feature pixel is rounded to the
 //! nearest pixel and compared against hard thresholds, so a shape error far below a pixel moves a
 //! few sampled pixels, flips splits, and later levels pick other leaves. Measured on the dlib
-//! fixture (20 faces, 1360 points, per-leaf scale, the same evaluator): 16-bit leaves (rms error
+//! fixture (20 faces, 1360 points, per-leaf scale, the same evaluator; `tests/ert_dlib.rs`
+//! `quantised_leaves_do_not_reproduce_dlib` prints these figures): 16-bit leaves (rms error
 //! 2e-8 in the normalised frame, ~1e-4 px per level) put 454 points more than 0.05 px from dlib's
 //! (max 1.5 px); 20-bit 190 points; even 24-bit block floating point 8 points (max 0.063 px). Only
 //! dlib's own f32 values, added in dlib's order, reproduce dlib within 0.05 px, so the evaluator
@@ -302,6 +303,25 @@ impl ShapePredictor {
         }
         debug_assert_eq!(leaf_base, all_leaves.len());
         Ok(ShapePredictor { initial_shape, reference_centred, reference_sigma, cascades, leaves: all_leaves })
+    }
+
+    /// A copy whose leaves are rounded to `bits`-bit integers with one scale per leaf (its largest
+    /// magnitude maps to 2^(bits−1) − 1), evaluated as f32 — only to measure what quantised leaves
+    /// would cost against dlib (`tests/ert_dlib.rs`; the module doc's "Why the leaves stay f32").
+    #[doc(hidden)]
+    pub fn with_quantised_leaves(&self, bits: u32) -> ShapePredictor {
+        assert!((2..=31).contains(&bits), "quantisation width {bits} outside 2..=31 bits");
+        let mut out = self.clone();
+        let qmax = ((1u64 << (bits - 1)) - 1) as f64;
+        let start = self.cascades.first().map_or(out.leaves.len(), |c| c.leaf_base);
+        for leaf in out.leaves[start..].chunks_exact_mut(SHAPE_LEN) {
+            let peak = leaf.iter().fold(0f32, |m, v| m.max(v.abs())) as f64;
+            if peak > 0.0 {
+                let step = peak / qmax;
+                leaf.iter_mut().for_each(|v| *v = ((*v as f64 / step).round() * step) as f32);
+            }
+        }
+        out
     }
 
     /// Number of cascade levels.
