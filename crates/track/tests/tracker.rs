@@ -641,3 +641,360 @@ fn rigid_and_shape_jitter(pca: &track::tracker::ShapePca, frames: &[TrackFrame])
         .collect();
     (jitter(&rigid).map_or(f64::NAN, |j| j.mean_pct), jitter(&shape).map_or(f64::NAN, |j| j.mean_pct))
 }
+
+/// `(I + λ DᵀD)⁻¹` for the `order`-th difference matrix `D` on `n` samples: the hat matrix of the
+/// Whittaker–Henderson smoother (penalised least squares; order 2 is the discrete cubic smoothing
+/// spline, the constant-velocity model's fixed-interval smoother, order 3 the constant-acceleration one).
+fn whittaker_hat(n: usize, lambda: f64, order: usize) -> Vec<Vec<f64>> {
+    let coef: &[f64] = match order {
+        2 => &[1.0, -2.0, 1.0],
+        3 => &[-1.0, 3.0, -3.0, 1.0],
+        _ => panic!("order {order}"),
+    };
+    let mut a = vec![vec![0.0; n]; n];
+    for (i, row) in a.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for r in 0..n.saturating_sub(order) {
+        for (i, ci) in coef.iter().enumerate() {
+            for (j, cj) in coef.iter().enumerate() {
+                a[r + i][r + j] += lambda * ci * cj;
+            }
+        }
+    }
+    // Gauss–Jordan on [A | I] (A is symmetric positive definite: no pivoting needed).
+    let mut inv: Vec<Vec<f64>> =
+        (0..n).map(|i| (0..n).map(|j| if i == j { 1.0 } else { 0.0 }).collect()).collect();
+    for k in 0..n {
+        let p = a[k][k];
+        for j in 0..n {
+            a[k][j] /= p;
+            inv[k][j] /= p;
+        }
+        for i in 0..n {
+            if i != k && a[i][k] != 0.0 {
+                let f = a[i][k];
+                for j in 0..n {
+                    a[i][j] -= f * a[k][j];
+                    inv[i][j] -= f * inv[k][j];
+                }
+            }
+        }
+    }
+    inv
+}
+
+/// Landmark frames with consecutive indices (for [`jitter`] on any list of shapes).
+fn shapes_as_frames(shapes: &[Vec<[f32; 2]>]) -> Vec<TrackFrame> {
+    shapes
+        .iter()
+        .enumerate()
+        .map(|(i, l)| TrackFrame {
+            index: i,
+            time: i as f64 / 25.0,
+            landmarks: Some(l.clone()),
+            irises: None,
+            iris_radii: None,
+            face_box: None,
+            confidence: 1.0,
+        })
+        .collect()
+}
+
+/// The best smoothing of a landmark trajectory that does not lose accuracy, and the jitter it leaves.
+struct Floor {
+    lambda: f64,
+    /// The GCV score (estimated mean squared prediction error, px²): the lower, the better the model
+    /// of the motion (order 2 = constant velocity, 3 = constant acceleration).
+    gcv: f64,
+    /// Per-coordinate white-noise standard deviation of the measurements (pixels).
+    sigma: f64,
+    /// Mean lag-1 / lag-2 autocorrelation of the residuals (≈ 0 for white noise).
+    acf: (f64, f64),
+    /// The fitted (noise-free) trajectory.
+    fit: Vec<Vec<[f32; 2]>>,
+}
+
+/// Whittaker–Henderson smoothing of all 136 coordinate series of `shapes` with one λ chosen by
+/// generalised cross-validation (GCV: the λ with the least estimated prediction error; the residual of
+/// such a fit is the white measurement noise the data can tell from motion).
+fn gcv_floor(shapes: &[Vec<[f32; 2]>], order: usize) -> Floor {
+    let n = shapes.len();
+    let series: Vec<Vec<f64>> =
+        (0..136).map(|c| shapes.iter().map(|s| s[c / 2][c % 2] as f64).collect()).collect();
+    let apply = |h: &[Vec<f64>], z: &[f64]| -> Vec<f64> {
+        h.iter().map(|row| row.iter().zip(z).map(|(a, b)| a * b).sum()).collect()
+    };
+    let mut best: Option<(f64, f64, f64, Vec<Vec<f64>>)> = None;
+    for e in 0..=50 {
+        let lambda = 10f64.powf(-3.0 + e as f64 * 0.15);
+        let h = whittaker_hat(n, lambda, order);
+        let tr: f64 = (0..n).map(|i| h[i][i]).sum();
+        let fits: Vec<Vec<f64>> = series.iter().map(|z| apply(&h, z)).collect();
+        let rss: f64 = fits
+            .iter()
+            .zip(&series)
+            .map(|(f, z)| f.iter().zip(z).map(|(a, b)| (a - b).powi(2)).sum::<f64>())
+            .sum();
+        let gcv = n as f64 * rss / (n as f64 - tr).powi(2);
+        if best.as_ref().is_none_or(|b| gcv < b.0) {
+            let sigma = (rss / (136.0 * (n as f64 - tr))).sqrt();
+            best = Some((gcv, lambda, sigma, fits));
+        }
+    }
+    let (gcv, lambda, sigma, fits) = best.unwrap();
+    let acf_at = |lag: usize| {
+        let mut s = 0.0;
+        for (f, z) in fits.iter().zip(&series) {
+            let r: Vec<f64> = f.iter().zip(z).map(|(a, b)| b - a).collect();
+            let v: f64 = r.iter().map(|x| x * x).sum();
+            s += r.windows(lag + 1).map(|w| w[0] * w[lag]).sum::<f64>() / v.max(1e-12);
+        }
+        s / 136.0
+    };
+    let fit = (0..n)
+        .map(|t| (0..68).map(|p| [fits[2 * p][t] as f32, fits[2 * p + 1][t] as f32]).collect())
+        .collect();
+    Floor { lambda, gcv: gcv / 136.0, sigma, acf: (acf_at(1), acf_at(2)), fit }
+}
+
+/// A bound on how much of a trajectory's second difference can be white measurement noise, from its
+/// spectrum: each of the 136 coordinate series (linear trend removed, Hann window) gives a periodogram,
+/// and white noise of variance σ² adds σ² at every frequency, so σ² is at most the observed power in
+/// the band nearest the Nyquist frequency (`ω > 0.8π`; any motion there only lowers the true σ²).
+/// Returns (σ² upper bound per coordinate in px², mean-squared second difference per point of the
+/// data in px², the band powers relative to that σ² for `ω/π` in 0–0.2, …, 0.8–1).
+fn spectral_noise_bound(shapes: &[Vec<[f32; 2]>]) -> (f64, f64, [f64; 5]) {
+    let n = shapes.len();
+    let w: Vec<f64> =
+        (0..n).map(|t| 0.5 - 0.5 * (std::f64::consts::TAU * t as f64 / (n - 1) as f64).cos()).collect();
+    let w2: f64 = w.iter().map(|x| x * x).sum();
+    let mut bands = [0.0f64; 5];
+    let mut counts = [0usize; 5];
+    for c in 0..136 {
+        let z: Vec<f64> = shapes.iter().map(|s| s[c / 2][c % 2] as f64).collect();
+        let (mt, mz) = ((n as f64 - 1.0) / 2.0, z.iter().sum::<f64>() / n as f64);
+        let slope = z.iter().enumerate().map(|(t, v)| (t as f64 - mt) * (v - mz)).sum::<f64>()
+            / (0..n).map(|t| (t as f64 - mt).powi(2)).sum::<f64>();
+        let y: Vec<f64> =
+            z.iter().enumerate().map(|(t, v)| (v - mz - slope * (t as f64 - mt)) * w[t]).collect();
+        for k in 1..=n / 2 {
+            let om = std::f64::consts::TAU * k as f64 / n as f64;
+            let (re, im) = y.iter().enumerate().fold((0.0, 0.0), |(a, b), (t, v)| {
+                (a + v * (om * t as f64).cos(), b - v * (om * t as f64).sin())
+            });
+            let band = ((om / std::f64::consts::PI) * 5.0).floor().min(4.0) as usize;
+            bands[band] += (re * re + im * im) / w2;
+            counts[band] += 1;
+        }
+    }
+    for (b, c) in bands.iter_mut().zip(counts) {
+        *b /= c.max(1) as f64;
+    }
+    let s2 = bands[4];
+    let ms: f64 = shapes
+        .windows(3)
+        .map(|w| {
+            (0..68)
+                .map(|p| {
+                    (0..2)
+                        .map(|d| (w[2][p][d] - 2.0 * w[1][p][d] + w[0][p][d]) as f64)
+                        .map(|x| x * x)
+                        .sum::<f64>()
+                })
+                .sum::<f64>()
+                / 68.0
+        })
+        .sum::<f64>()
+        / (n - 2) as f64;
+    (s2, ms, bands.map(|b| b / s2))
+}
+
+/// Root-mean-square second difference per point of `shapes`, % of the mean IOD.
+fn rms_jitter_pct(shapes: &[Vec<[f32; 2]>], iod: f64) -> f64 {
+    let (_, ms, _) = spectral_noise_bound(shapes);
+    100.0 * ms.sqrt() / iod
+}
+
+/// Mean absolute difference of two frames' RGB bytes (0 = byte-identical).
+fn frame_difference(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
+    a.as_raw().iter().zip(b.as_raw()).map(|(x, y)| (*x as i32 - *y as i32).unsigned_abs() as f64).sum::<f64>()
+        / a.as_raw().len().max(1) as f64
+}
+
+/// The Whittaker–Henderson smoothing of all coordinate series of `shapes` with `lambda`, and its
+/// estimated RMS error per coordinate against the true motion (Stein's unbiased risk estimate with
+/// the noise variance `s2`: `RSS/n − σ² + 2σ² tr H / n`).
+fn whittaker_fit(shapes: &[Vec<[f32; 2]>], lambda: f64, order: usize, s2: f64) -> (Vec<Vec<[f32; 2]>>, f64) {
+    let n = shapes.len();
+    let h = whittaker_hat(n, lambda, order);
+    let tr: f64 = (0..n).map(|i| h[i][i]).sum();
+    let mut fit = vec![vec![[0.0f32; 2]; 68]; n];
+    let mut rss = 0.0;
+    for c in 0..136 {
+        let z: Vec<f64> = shapes.iter().map(|s| s[c / 2][c % 2] as f64).collect();
+        for (t, row) in h.iter().enumerate() {
+            let v: f64 = row.iter().zip(&z).map(|(a, b)| a * b).sum();
+            rss += (v - z[t]).powi(2);
+            fit[t][c / 2][c % 2] = v as f32;
+        }
+    }
+    let risk = rss / (136.0 * n as f64) - s2 + 2.0 * s2 * tr / n as f64;
+    (fit, risk.max(0.0).sqrt())
+}
+
+/// How much of the per-frame pipeline's jitter on a clip is head motion and how much is noise, and so
+/// the lowest jitter ratio a tracker can reach there without losing accuracy (issue #3's target:
+/// under half of per-frame's). Three estimates of the true motion from the per-frame landmark
+/// trajectories (per-frame detection + ERT, the baseline of [`jitter`]):
+/// - spectral: white noise adds the same power at every frequency, so its variance is at most the
+///   power in the band next to Nyquist ([`spectral_noise_bound`]); what is left of the mean squared
+///   second difference is motion — a floor on the RMS jitter ratio;
+/// - the GCV-optimal Whittaker smoother of order 2 (constant-velocity motion, what the RTS smoother
+///   models) and 3 (constant acceleration): its fit is the best estimate of the motion, and that
+///   fit's jitter the floor in the issue's metric (checked: the fit plus simulated white noise of the
+///   estimated σ reproduces the per-frame jitter);
+/// - the trade-off: the least smoothing (λ × 2^k over GCV's) whose jitter ratio is under 0.5, and its
+///   estimated RMS error against the motion next to per-frame's own (σ).
+///
+/// Each is computed on every frame and, where the clip repeats frames (byte-level near-duplicates:
+/// mean |Δ| below 0.5 of 255 — frame-rate conversion), on the distinct frames only, the video's real
+/// motion. Clips `FLOOR_CLIPS` (default d11, d12, and d0 and carphone for comparison). On d11 and
+/// d12 it asserts the analysis' conclusion: on the distinct frames every floor is above 0.5 and a
+/// ratio under 0.5 costs at least a quarter more error than per-frame's own, so the target cannot be met there
+/// without losing accuracy, and on d11 the offline smoother is already at the spectral floor.
+#[test]
+#[ignore = "analysis, about a minute; run with --release --ignored --nocapture"]
+fn jitter_floor_analysis() {
+    let names = std::env::var("FLOOR_CLIPS").unwrap_or_else(|_| "d11,d12,d0,carphone".into());
+    for name in names.split(',') {
+        let clip =
+            if name == "carphone" { "carphone.mp4".to_string() } else { format!("liveportrait/{name}.mp4") };
+        let frames: Vec<_> = VideoReader::open(video(&clip)).unwrap().map(|f| f.unwrap()).collect();
+        let diffs: Vec<f64> = frames.windows(2).map(|w| frame_difference(&w[0].image, &w[1].image)).collect();
+        let identical = diffs.iter().filter(|&&d| d == 0.0).count();
+        let near = diffs.iter().filter(|&&d| d < 0.5).count();
+        println!("{clip}: {} frames, {near} repeat the previous one (mean |Δ byte| < 0.5; {identical} byte-identical)", frames.len());
+        let (base, _) = track_frames(&frames, TrackerConfig { irises: false, ..TrackerConfig::per_frame() });
+        let mut t = Tracker::with_default_models(TrackerConfig { irises: false, ..TrackerConfig::offline() })
+            .unwrap();
+        let fwd: Vec<_> = frames.iter().map(|f| t.process(&f.image, f.index, f.time_s)).collect();
+        let sm = t.smooth(&fwd);
+        if base.iter().chain(&sm).any(|f| f.landmarks.is_none()) {
+            println!("  not every frame tracked; skipped");
+            continue;
+        }
+        let mut distinct = vec![true];
+        distinct.extend(diffs.iter().map(|&d| d >= 0.5));
+        for (label, keep) in [("all frames", vec![true; frames.len()]), ("distinct frames", distinct)] {
+            let pick = |fr: &[TrackFrame]| -> Vec<Vec<[f32; 2]>> {
+                fr.iter().zip(&keep).filter(|(_, k)| **k).map(|(f, _)| f.landmarks.clone().unwrap()).collect()
+            };
+            let (pf, fw, sms) = (pick(&base), pick(&fwd), pick(&sm));
+            let n = pf.len();
+            if label != "all frames" && n == frames.len() {
+                continue;
+            }
+            let iod = pf.iter().map(|s| (s[36][0] - s[45][0]).hypot(s[36][1] - s[45][1]) as f64).sum::<f64>()
+                / n as f64;
+            let j = |s: &[Vec<[f32; 2]>]| jitter(&shapes_as_frames(s)).unwrap().mean_pct;
+            let dist = |a: &[Vec<[f32; 2]>], b: &[Vec<[f32; 2]>]| {
+                distance_pct(&shapes_as_frames(a), &shapes_as_frames(b)).0
+            };
+            let split = |s: &[Vec<[f32; 2]>]| rigid_and_shape_jitter(t.pca(), &shapes_as_frames(s));
+            let jp = j(&pf);
+            let (pr, ps) = split(&pf);
+            let (sr, ss) = split(&sms);
+            println!(
+                "  {label} ({n}, IOD {iod:.0} px): jitter % IOD (rigid / shape): per-frame {jp:.3} ({pr:.2} / {ps:.2}), \
+                 causal {:.3} (ratio {:.2}), smoothed {:.3} ({sr:.2} / {ss:.2}; ratio {:.2})",
+                j(&fw),
+                j(&fw) / jp,
+                j(&sms),
+                j(&sms) / jp
+            );
+            let (s2, ms, bands) = spectral_noise_bound(&pf);
+            let rms = |x: f64| 100.0 * x.sqrt() / iod;
+            let spectral_floor = ((ms - 12.0 * s2).max(0.0) / ms).sqrt();
+            let rms_sm = rms_jitter_pct(&sms, iod);
+            println!(
+                "    spectral: power per band ω/π 0–.2 … .8–1 = {:.1} {:.1} {:.1} {:.1} {:.1} × the top band; noise σ ≤ {:.2}% IOD \
+                 per coordinate; RMS second difference per point: per-frame {:.3}% IOD = noise ≤ {:.3} + motion ≥ {:.3}: \
+                 floor ratio ≥ {spectral_floor:.2} (smoothed {rms_sm:.3}, ratio {:.2}; causal {:.3})",
+                bands[0],
+                bands[1],
+                bands[2],
+                bands[3],
+                bands[4],
+                100.0 * s2.sqrt() / iod,
+                rms(ms),
+                rms(12.0 * s2),
+                rms((ms - 12.0 * s2).max(0.0)),
+                rms_sm / rms(ms),
+                rms_jitter_pct(&fw, iod),
+            );
+            let mut floors = vec![spectral_floor];
+            for order in [2, 3] {
+                let fl = gcv_floor(&pf, order);
+                let jf = j(&fl.fit);
+                let (fr, fs) = split(&fl.fit);
+                let mut rng = track::iris::synthetic::Rng::new(11);
+                let sd = fl.sigma as f32;
+                let noisy: Vec<Vec<[f32; 2]>> = fl
+                    .fit
+                    .iter()
+                    .map(|s| s.iter().map(|p| [p[0] + sd * rng.normal(), p[1] + sd * rng.normal()]).collect())
+                    .collect();
+                let jn = j(&noisy);
+                // The least extra smoothing that halves the jitter, and what it costs.
+                let s2 = fl.sigma * fl.sigma;
+                let half = (1..=14)
+                    .map(|k| (k, whittaker_fit(&pf, fl.lambda * 2f64.powi(k), order, s2)))
+                    .find(|(_, (f, _))| j(f) < 0.5 * jp);
+                let half_text = half.as_ref().map_or("never".to_string(), |(k, (_, e))| {
+                    format!("at λ × {}: RMS error {:.2}% IOD", 1u32 << k, 100.0 * e / iod)
+                });
+                println!(
+                    "    GCV order {order}: λ {:.3}, score {:.2} px², noise σ {:.2}% IOD (residual autocorrelation lag 1 {:+.2}, lag 2 {:+.2}); \
+                     motion jitter {jf:.3} ({fr:.2} / {fs:.2}): floor ratio {:.2}; fit + white noise {jn:.3} vs per-frame {jp:.3}; \
+                     distance from the fit: per-frame {:.2}%, smoothed {:.2}%, causal {:.2}%; ratio 0.5 {half_text} (per-frame's {:.2}%)",
+                    fl.lambda,
+                    fl.gcv,
+                    100.0 * fl.sigma / iod,
+                    fl.acf.0,
+                    fl.acf.1,
+                    jf / jp,
+                    dist(&pf, &fl.fit),
+                    dist(&sms, &fl.fit),
+                    dist(&fw, &fl.fit),
+                    100.0 * fl.sigma / iod,
+                );
+                floors.push(jf / jp);
+                let conclusive = ["d11", "d12"].contains(&name) && (label == "distinct frames" || near == 0);
+                if conclusive {
+                    assert!(
+                        (jn / jp - 1.0).abs() < 0.15,
+                        "{clip} order {order}: fit + noise {jn} vs per-frame {jp}"
+                    );
+                    if let Some((_, (_, e))) = half {
+                        assert!(
+                            e > 1.25 * fl.sigma,
+                            "{clip} order {order}: halving costs only {e} px (σ {})",
+                            fl.sigma
+                        );
+                    }
+                }
+            }
+            let conclusive = ["d11", "d12"].contains(&name) && (label == "distinct frames" || near == 0);
+            if conclusive {
+                assert!(floors.iter().all(|&f| f > 0.5), "{clip} {label}: floors {floors:?}");
+                if name == "d11" {
+                    assert!(
+                        (rms_sm / rms(ms) - spectral_floor).abs() < 0.1,
+                        "{clip}: smoothed {rms_sm} vs floor {spectral_floor}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -79,6 +79,28 @@
 //! distance from per-frame d0 0.50 → 0.58%, d10 0.57 → 0.64%, mouth on d11 0.46 → 0.70%), so the
 //! default keeps pose and shape at × 4.
 //!
+//! **How low can the jitter go on d11 and d12** (`cargo test -p track --release --test tracker --
+//! --ignored jitter_floor_analysis --nocapture`): the per-frame trajectories split into motion and
+//! white noise three ways — the GCV-optimal Whittaker smoother of order 2 (constant velocity, what the
+//! RTS smoother models) and 3 (constant acceleration), whose fit plus simulated white noise of the
+//! estimated σ reproduces per-frame's jitter within 5% (d12: on its distinct frames), and the
+//! spectrum (white noise is at most the power next to Nyquist). On d11 the motion's own jitter is 0.80 (order 3) – 0.88
+//! (order 2) of per-frame's, the spectral floor of the RMS jitter ratio 0.75: the head moves at
+//! 2.5–5 Hz with 20× the noise power, and that motion alone has more than half of per-frame's
+//! jitter. The smoother is already there (0.76, RMS 0.75, 0.53–0.62% IOD from the fit), the adaptive
+//! gate does not switch it off (gate 0: 0.756), and halving per-frame's jitter takes λ × 256–512 on the
+//! fit: an estimated RMS error of 2.4–3.1% IOD against per-frame's 0.4–0.6%. d12 repeats 38 of its 183
+//! frames (mean |Δ byte| under 0.5 of 255, none byte-identical); on the 145 distinct frames, the video's real
+//! motion, the floor is 0.69–0.85 and halving costs 4.7–5.8% RMS error against per-frame's 2.5–3.4%.
+//! On all frames the stalls on repeated frames count as noise to a white-noise model (floor
+//! 0.41–0.59); a track moving through them would be off the picture there by half a step (≈ 7% IOD),
+//! so repeated frames are not treated specially. What does limit d12 is the forward tracking, not the
+//! smoother: 10 losses and 7.3–7.7% IOD from the fitted motion where per-frame ERT is 1.3–2.5%. So
+//! the "half of per-frame" target is not reachable on d11 or d12 without losing accuracy; it
+//! is met on the other 9 clips of the table. The moving LFPW faces show the same with known truth:
+//! their true motion's own jitter is 0.93–0.97 of per-frame's, and the smoothed track lands on it
+//! (0.94–0.95, NME 1.87% against per-frame's 1.88%; its error's jitter is 0.66 of per-frame's).
+//!
 //! Output: [`Track`] (serde JSON `{fps, width, height, method, model, frames: [{index, time, landmarks,
 //! irises, iris_radii, iris_confidence, box, confidence}]}`); the irises are located in each frame from its output
 //! landmarks ([`crate::iris`]), those below [`IrisFilterConfig::min_confidence`] dropped, and in Kalman
