@@ -23,7 +23,9 @@ fn holds_the_face_on_carphone_and_is_steadier_than_per_frame() {
     assert_eq!(k.width, 176);
     assert_eq!(k.tracked_frames(), k.frames.len(), "{:?}", tk.stats);
     assert_eq!(tk.stats.losses, 0, "{:?}", tk.stats);
-    assert_eq!(tk.stats.detections, 1, "detection only to start: {:?}", tk.stats);
+    // Detection only to start, and for the check of a drifted face scale (TrackerConfig::scale_check).
+    assert_eq!(tk.stats.detections, 1 + tk.stats.scale_checks, "{:?}", tk.stats);
+    assert!(tk.stats.scale_checks <= 2, "{:?}", tk.stats);
     let (p, tp) = track("carphone.mp4", TrackerConfig::per_frame());
     let (jk, jp) = (jitter(&k.frames).unwrap(), jitter(&p.frames).unwrap());
     eprintln!("carphone: kalman {jk:?} {:?}\n          per-frame {jp:?} {:?}", tk.stats, tp.stats);
@@ -100,6 +102,34 @@ fn offline_pass_with_the_forward_model_ends_on_the_forward_filter() {
     // Without the history (a tracker that did not record) nothing changes.
     let plain = Tracker::with_default_models(TrackerConfig { irises: false, ..d }).unwrap();
     assert_eq!(plain.smooth(&fwd), fwd);
+}
+
+/// d12 (fast head shaking): without the scale gates the ERT, started from boxes that lag the motion,
+/// returned ever larger faces and the track's box grew with them (the eye distance ran from 126 to
+/// 194 px in five frames while per-frame ERT's stayed near 125), and the adaptive update followed:
+/// 7.8% IOD from per-frame ERT on average over the clip. With the jump gate and the detector check of
+/// a drifted scale the runaway is cut (over the clip 2.5%, `smoother_jitter_table`). Here on frames
+/// 30–69, where it ran away twice.
+#[test]
+fn scale_gates_stop_the_box_running_away_on_a_fast_head_shake() {
+    let frames: Vec<_> = VideoReader::open(video("liveportrait/d12.mp4"))
+        .unwrap()
+        .skip(30)
+        .take(40)
+        .map(|f| f.unwrap())
+        .collect();
+    let (base, _) = track_frames(&frames, TrackerConfig { irises: false, ..TrackerConfig::per_frame() });
+    let run = |scale_gate: f64, scale_check: f64| {
+        let config = TrackerConfig { irises: false, scale_gate, scale_check, ..TrackerConfig::default() };
+        let (k, s) = track_frames(&frames, config);
+        let (d, n) = distance_pct(&k, &base);
+        eprintln!("d12 30–69, scale gate {scale_gate} check {scale_check}: {d:.2}% IOD from per-frame ({n} frames); {s:?}");
+        assert_eq!(n, frames.len());
+        d
+    };
+    let d = TrackerConfig::default();
+    let (gated, ungated) = (run(d.scale_gate, d.scale_check), run(0.0, 0.0));
+    assert!(gated < 4.0 && ungated > 8.0, "gated {gated}% ungated {ungated}%");
 }
 
 #[test]
@@ -521,7 +551,8 @@ fn irises_are_stable_under_one_pixel_landmark_noise_on_real_frames() {
 
 /// The jitter table of the issue on every clip: per-frame detection + ERT, the forward Kalman filter
 /// and the offline RTS smoother (`SMOOTH_Q` = comma-separated `q[/gate[/q_shape]]`: the offline pass's
-/// pose process-noise multiplier, adaptive gate and shape multiplier; default the configured ones), each with its distance from per-frame ERT, and the split of each track's jitter
+/// pose process-noise multiplier, adaptive gate and shape multiplier; default the configured ones;
+/// `SCALE_GATE`, `SCALE_CHECK` override [`TrackerConfig::scale_gate`], [`TrackerConfig::scale_check`]), each with its distance from per-frame ERT, and the split of each track's jitter
 /// into its rigid part (the similarity pose moving the track's mean shape) and its non-rigid part (the
 /// shape coefficients at a fixed pose). Irises off (they do not feed back into the landmarks).
 #[test]
@@ -530,7 +561,7 @@ fn smoother_jitter_table() {
     let mut clips = vec!["carphone.mp4".to_string()];
     let names =
         std::env::var("SMOOTH_CLIPS").unwrap_or_else(|_| "d0,d3,d10,d11,d12,d13,d14,d18,d19,d20".into());
-    for d in names.split(',').filter(|d| !d.is_empty()) {
+    for d in names.split(',').filter(|d| !d.is_empty() && *d != "carphone") {
         clips.push(format!("liveportrait/{d}.mp4"));
     }
     if std::env::var("SMOOTH_CLIPS").is_ok_and(|v| !v.contains("carphone")) {
@@ -550,8 +581,14 @@ fn smoother_jitter_table() {
     for clip in &clips {
         let frames: Vec<_> = VideoReader::open(video(clip)).unwrap().map(|f| f.unwrap()).collect();
         let (base, _) = track_frames(&frames, TrackerConfig { irises: false, ..TrackerConfig::per_frame() });
-        let mut t = Tracker::with_default_models(TrackerConfig { irises: false, ..TrackerConfig::offline() })
-            .unwrap();
+        let mut config = TrackerConfig { irises: false, ..TrackerConfig::offline() };
+        if let Some(g) = std::env::var("SCALE_GATE").ok().and_then(|g| g.parse().ok()) {
+            config.scale_gate = g;
+        }
+        if let Some(g) = std::env::var("SCALE_CHECK").ok().and_then(|g| g.parse().ok()) {
+            config.scale_check = g;
+        }
+        let mut t = Tracker::with_default_models(config).unwrap();
         let fwd: Vec<_> = frames.iter().map(|f| t.process(&f.image, f.index, f.time_s)).collect();
         let jb = jitter(&base).unwrap().mean_pct;
         let (br, bs) = rigid_and_shape_jitter(t.pca(), &base);
@@ -579,11 +616,12 @@ fn smoother_jitter_table() {
             }
         }
         println!(
-            "| {clip} | {jb:.3} ({br:.3} / {bs:.3}) | {:.3} ({fr:.3} / {fs:.3}) | {df:.2}% | {} | losses {} reinits {} |",
+            "| {clip} | {jb:.3} ({br:.3} / {bs:.3}) | {:.3} ({fr:.3} / {fs:.3}) | {df:.2}% | {} | losses {} reinits {} scale checks {} |",
             jf / jb,
             cells.join(" ; "),
             t.stats.losses,
-            t.stats.reinits
+            t.stats.reinits,
+            t.stats.scale_checks
         );
     }
 }

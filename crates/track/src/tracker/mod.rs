@@ -15,7 +15,15 @@
 //!    innovation squared above its gate: a fast move the prediction missed) gets one more ERT pass from
 //!    the measured shape's own box and, if that is plausible, re-initialises the filter there;
 //!    an implausible shape, a box off the image or a failed re-try is a **loss of track**, and the same
-//!    frame is searched again by the detector (the largest face, or the `face`-th largest);
+//!    frame is searched again by the detector (the largest face, or the `face`-th largest); so is a
+//!    measured face scale more than [`TrackerConfig::scale_gate`] (12%) from the last frame's, and one
+//!    that has drifted more than [`TrackerConfig::scale_check`] (10%) from the last (re)start or check
+//!    is checked by the detector (a face whose box agrees confirms it, otherwise the track is lost):
+//!    an ERT started from a box that lags a fast head shake returns a larger face, the adaptive update
+//!    followed it and the box grew with it (d12: the eye distance ran from 126 to 194 px in five
+//!    frames while per-frame ERT's stayed near 125; mean distance from per-frame ERT 7.8% IOD
+//!    forward, 2.97% with the two gates; on the other clips the check runs 0–9 times per clip and
+//!    never loses the track);
 //!    A measurement whose pose is more than [`TrackerConfig::refine_shift`] of the face scale from the
 //!    prediction (fast motion: the ERT started from a box off the face) gets a second ERT pass from
 //!    its own box; if that pass moves the landmarks by more than [`TrackerConfig::refine_loss_iod`] of
@@ -53,10 +61,12 @@
 //! smoother_jitter_table --nocapture`, the same figures as `--jitter-report`; "dist" = mean distance
 //! from per-frame ERT, % IOD): jitter ratio forward → smoothed, dist forward → smoothed —
 //! carphone 0.42 → 0.28 (3.74 → 3.15%), d0 0.39 → 0.24 (1.16 → 0.72%), d3 0.37 → 0.23 (1.52 → 0.63%),
-//! d10 0.60 → 0.36 (2.04 → 1.45%), d11 0.87 → 0.76 (1.72 → 0.75%), d12 0.98 → 0.84 (7.78 → 7.48%),
+//! d10 0.60 → 0.36 (2.04 → 1.45%), d11 0.87 → 0.76 (1.72 → 0.75%), d12 0.96 → 0.83 (2.97 → 2.75%;
+//! before the scale gates 0.98 → 0.84, 7.78 → 7.48%),
 //! d13 0.52 → 0.29 (1.69 → 0.73%), d14 0.59 → 0.36 (1.41 → 0.87%), d18 0.35 → 0.19 (1.52 → 0.91%),
-//! d19 0.44 → 0.24 (1.50 → 1.02%), d20 0.56 → 0.38 (1.61 → 0.77%): under half of per-frame on 9 of the
-//! 11 clips, and closer to per-frame ERT on all. On LFPW faces moved with known landmarks
+//! d19 0.44 → 0.24 (1.50 → 1.02%), d20 0.56 → 0.38 (1.61 → 0.77%), d6 0.58 → 0.38 (2.40 → 1.71%),
+//! d9 0.51 → 0.35 (1.62 → 0.78%): under half of per-frame on carphone and 10 of the 12 LivePortrait
+//! clips, and closer to per-frame ERT on all. On LFPW faces moved with known landmarks
 //! (`MOVING_FACES=4 cargo test -p track --release --test tracker moving -- --nocapture`) NME68 is
 //! 1.87% smoothed, 2.30% forward, 1.88% per-frame, and the jitter of the error 0.53 / 0.76 / 0.81: the
 //! forward filter's loss there was mostly the 20-mode subspace (per-frame ERT projected on it: 2.08%),
@@ -66,7 +76,7 @@
 //! What remains on d11 and d12 is rigid head motion. Split of the jitter into the similarity pose
 //! moving the mean shape and the shape coefficients at a fixed pose (same test): d11 per-frame 2.59
 //! rigid / 1.43 shape, smoothed 2.15 / 0.76 — the non-rigid part is halved, the rigid part only 0.83×;
-//! d12 per-frame 14.3 / 2.5, smoothed 11.6 / 2.9. d12 is fast head shaking whose per-frame motion is
+//! d12 per-frame 14.3 / 2.5, smoothed 12.0 / 2.5. d12 is fast head shaking whose per-frame motion is
 //! 13.9% IOD between distinct frames, and 38 of its 182 frame pairs are repeated frames (mean grey
 //! difference < 0.3 of 255 on a 64×64 thumbnail; per-frame ERT moves 0.8% IOD across them): the video
 //! itself stutters, so its second difference (14.4% IOD) is mostly real motion — on the triples with
@@ -94,8 +104,11 @@
 //! motion, the floor is 0.69–0.85 and halving costs 4.7–5.8% RMS error against per-frame's 2.5–3.4%.
 //! On all frames the stalls on repeated frames count as noise to a white-noise model (floor
 //! 0.41–0.59); a track moving through them would be off the picture there by half a step (≈ 7% IOD),
-//! so repeated frames are not treated specially. What does limit d12 is the forward tracking, not the
-//! smoother: 10 losses and 7.3–7.7% IOD from the fitted motion where per-frame ERT is 1.3–2.5%. So
+//! so repeated frames are not treated specially. Before the scale gates the forward track limited
+//! d12 (7.3–7.7% IOD from the fitted motion where per-frame ERT is 1.3–2.5%); with them it is
+//! 3.0–3.8% (29 losses, each re-detected in its frame), at the same jitter ratio (0.83). The
+//! constant-acceleration model fits d11 and d12's distinct frames slightly better by GCV (score
+//! 2.31 against 2.34 px², 44.0 against 45.8) but leaves a floor above 0.5 as well. So
 //! the "half of per-frame" target is not reachable on d11 or d12 without losing accuracy; it
 //! is met on the other 9 clips of the table. The moving LFPW faces show the same with known truth:
 //! their true motion's own jitter is 0.93–0.97 of per-frame's, and the smoothed track lands on it
@@ -163,6 +176,21 @@ pub struct TrackerConfig {
     /// inflated before the update ([`kalman::CvFilter::update_adaptive`]); 0 = plain Kalman update.
     #[serde(default)]
     pub adapt_nis: f64,
+    /// Loss gate on the measured face scale's change from the last frame's estimate (|Δ ln scale|):
+    /// a face does not grow or shrink by this much between two frames, but an ERT started from a box
+    /// that lags a fast move returns a larger shape, and the adaptive update would follow it (the box
+    /// then grows with the shape: a runaway). Above the gate the track counts as lost and the frame is
+    /// detected afresh; 0 = no gate.
+    #[serde(default = "scale_gate")]
+    pub scale_gate: f64,
+    /// Change of the measured face scale (|Δ ln scale|) since the track's last (re)start or check
+    /// above which the detector is run to check it: a box that creeps larger by less than
+    /// [`TrackerConfig::scale_gate`] a frame runs away as well. A detected face whose box width agrees
+    /// with the measured shape's within twice this (|Δ ln width|; detector boxes vary more than
+    /// shapes) confirms the scale, and the check restarts from it; none, or one that disagrees, is a
+    /// loss of track. 0 = no check.
+    #[serde(default = "scale_check")]
+    pub scale_check: f64,
     /// Distance of the measured pose from the predicted one (in face-scale units) above which the ERT
     /// runs a second time from the measured shape's box; 0 = never.
     #[serde(default = "refine_shift")]
@@ -221,6 +249,14 @@ fn yes() -> bool {
     true
 }
 
+fn scale_gate() -> f64 {
+    TrackerConfig::default().scale_gate
+}
+
+fn scale_check() -> f64 {
+    TrackerConfig::default().scale_check
+}
+
 fn refine_shift() -> f64 {
     TrackerConfig::default().refine_shift
 }
@@ -246,6 +282,8 @@ impl Default for TrackerConfig {
             residual_gate: 0.12,
             nis_gate: 40.0,
             adapt_nis: 4.0,
+            scale_gate: 0.12,
+            scale_check: 0.1,
             refine_shift: 0.05,
             refine_loss_iod: 0.1,
             min_box: 16.0,
@@ -351,6 +389,8 @@ pub struct TrackerStats {
     pub reinits: usize,
     /// Second ERT passes after a measurement far from the prediction.
     pub refines: usize,
+    /// Detector runs checking a drifted face scale ([`TrackerConfig::scale_check`]).
+    pub scale_checks: usize,
     /// Time spent converting frames to grey.
     pub grey_time: Duration,
     /// Time spent locating irises.
@@ -401,6 +441,8 @@ pub struct Tracker {
     /// With [`TrackerConfig::smooth`]: one entry per processed frame, `None` where no filtered shape
     /// was output; `pending` is the current frame's until it is pushed.
     history: Vec<Option<Measured>>,
+    /// Log-scale at the track's last (re)start or detector check ([`TrackerConfig::scale_check`]).
+    checked_scale: f64,
     pending: Option<Measured>,
 }
 
@@ -471,6 +513,7 @@ impl Tracker {
             since_full_iris_search: 0,
             history: Vec::new(),
             pending: None,
+            checked_scale: 0.0,
         }
     }
 
@@ -590,6 +633,7 @@ impl Tracker {
     }
 
     fn start(&mut self, p: &Projection) {
+        self.checked_scale = p.pose.scale().ln();
         let z = Self::measurement(p);
         self.state = Some(State { filters: self.initial_filters(&z, p.pose.scale()) });
         if self.config.smooth {
@@ -715,6 +759,11 @@ impl Tracker {
         // Unwrap the angle next to the filter's.
         let a = st.filters[3].x;
         z[3] = a + (z[3] - a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        // The last frame's log-scale (the prediction less its velocity, which a runaway inflates too).
+        let last_scale = st.filters[2].x - st.filters[2].v;
+        if !force && self.config.scale_gate > 0.0 && (z[2] - last_scale).abs() > self.config.scale_gate {
+            return Err(Reject::Implausible);
+        }
         let nis: f64 = st
             .filters
             .iter()
@@ -872,7 +921,25 @@ impl Tracker {
                         }
                     }
                 }
-                match self.pca.project(&points).filter(|_| !lost) {
+                let measured = self.pca.project(&points).filter(|_| !lost);
+                if let Some(p) = measured.as_ref().filter(|_| self.config.scale_check > 0.0) {
+                    let ls = p.pose.scale().ln();
+                    if (ls - self.checked_scale).abs() > self.config.scale_check {
+                        let agrees = match (self.detect(rgb), self.pose_box(&p.pose)) {
+                            (Some(d), Some(b)) => {
+                                (d.width / b.width).ln().abs() < 2.0 * self.config.scale_check as f32
+                            }
+                            _ => false,
+                        };
+                        self.stats.scale_checks += 1;
+                        if agrees {
+                            self.checked_scale = ls;
+                        } else {
+                            lost = true;
+                        }
+                    }
+                }
+                match measured.filter(|_| !lost) {
                     None => None,
                     Some(p) => match self.update(&p, false) {
                         Ok(c) => Some((c, face)),
