@@ -105,11 +105,12 @@ fn offline_pass_with_the_forward_model_ends_on_the_forward_filter() {
 }
 
 /// d12 (fast head shaking): without the scale gates the ERT, started from boxes that lag the motion,
-/// returned ever larger faces and the track's box grew with them (the eye distance ran from 126 to
-/// 194 px in five frames while per-frame ERT's stayed near 125), and the adaptive update followed:
+/// returned ever larger faces and the track's box grew with them (frames 37–41: the eye distance
+/// ran from 131 to 194 px while per-frame ERT's stayed at 119–125), and the adaptive update followed:
 /// 7.8% IOD from per-frame ERT on average over the clip. With the jump gate and the detector check of
-/// a drifted scale the runaway is cut (over the clip 2.5%, `smoother_jitter_table`). Here on frames
-/// 30–69, where it ran away twice.
+/// a drifted scale the runaway is cut (over the clip 2.97% forward, 2.75% smoothed:
+/// `smoother_jitter_table`). Here on frames 30–69, where it ran away twice: measured 3.1% with the
+/// gates, 9.4% without.
 #[test]
 fn scale_gates_stop_the_box_running_away_on_a_fast_head_shake() {
     let frames: Vec<_> = VideoReader::open(video("liveportrait/d12.mp4"))

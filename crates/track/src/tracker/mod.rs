@@ -16,12 +16,13 @@
 //!    the measured shape's own box and, if that is plausible, re-initialises the filter there;
 //!    an implausible shape, a box off the image or a failed re-try is a **loss of track**, and the same
 //!    frame is searched again by the detector (the largest face, or the `face`-th largest); so is a
-//!    measured face scale more than [`TrackerConfig::scale_gate`] (12%) from the last frame's, and one
-//!    that has drifted more than [`TrackerConfig::scale_check`] (10%) from the last (re)start or check
-//!    is checked by the detector (a face whose box agrees confirms it, otherwise the track is lost):
+//!    measured face scale more than [`TrackerConfig::scale_gate`] (0.12 in log-scale, ≈ 13%) from
+//!    the last frame's, and one that has drifted more than [`TrackerConfig::scale_check`] (0.1) from
+//!    the last (re)start or check is checked by the detector (a face whose box agrees confirms it,
+//!    otherwise the track is lost):
 //!    an ERT started from a box that lags a fast head shake returns a larger face, the adaptive update
-//!    followed it and the box grew with it (d12: the eye distance ran from 126 to 194 px in five
-//!    frames while per-frame ERT's stayed near 125; mean distance from per-frame ERT 7.8% IOD
+//!    followed it and the box grew with it (d12, frames 37–41: the eye distance ran from 131 to
+//!    194 px while per-frame ERT's stayed at 119–125; mean distance from per-frame ERT 7.8% IOD
 //!    forward, 2.97% with the two gates; on the other clips the check runs 0–9 times per clip and
 //!    never loses the track);
 //!    A measurement whose pose is more than [`TrackerConfig::refine_shift`] of the face scale from the
