@@ -187,9 +187,9 @@ pub struct TrackerConfig {
     /// Change of the measured face scale (|Δ ln scale|) since the track's last (re)start or check
     /// above which the detector is run to check it: a box that creeps larger by less than
     /// [`TrackerConfig::scale_gate`] a frame runs away as well. A detected face whose box width agrees
-    /// with the measured shape's within twice this (|Δ ln width|; detector boxes vary more than
-    /// shapes) confirms the scale, and the check restarts from it; none, or one that disagrees, is a
-    /// loss of track. 0 = no check.
+    /// with the measured shape's within 0.2 (|Δ ln width|; detector boxes vary more than shapes)
+    /// confirms the scale, and the check restarts from it; none, or one that disagrees, is a loss of
+    /// track. 0 = no check.
     #[serde(default = "scale_check")]
     pub scale_check: f64,
     /// Distance of the measured pose from the predicted one (in face-scale units) above which the ERT
@@ -446,6 +446,10 @@ pub struct Tracker {
     checked_scale: f64,
     pending: Option<Measured>,
 }
+
+/// How far (|Δ ln width|) a detected face's box may be from the measured shape's to confirm a drifted
+/// scale ([`TrackerConfig::scale_check`]): detector boxes vary more than shapes do.
+const SCALE_CHECK_AGREEMENT: f32 = 0.2;
 
 /// A tracked iris is searched round its last position ([`crate::iris::locate_iris_near`]); every
 /// this many frames the whole eye is searched again, so a wrong disc cannot hold the track.
@@ -927,9 +931,7 @@ impl Tracker {
                     let ls = p.pose.scale().ln();
                     if (ls - self.checked_scale).abs() > self.config.scale_check {
                         let agrees = match (self.detect(rgb), self.pose_box(&p.pose)) {
-                            (Some(d), Some(b)) => {
-                                (d.width / b.width).ln().abs() < 2.0 * self.config.scale_check as f32
-                            }
+                            (Some(d), Some(b)) => (d.width / b.width).ln().abs() < SCALE_CHECK_AGREEMENT,
                             _ => false,
                         };
                         self.stats.scale_checks += 1;
