@@ -18,12 +18,13 @@
 //!    frame is searched again by the detector (the largest face, or the `face`-th largest); so is a
 //!    measured face scale more than [`TrackerConfig::scale_gate`] (0.12 in log-scale, ≈ 13%) from
 //!    the last frame's, and one that has drifted more than [`TrackerConfig::scale_check`] (0.1) from
-//!    the last (re)start or check is checked by the detector (a face whose box agrees confirms it,
-//!    otherwise the track is lost):
+//!    the last (re)start or check is checked by the detector — on the tracked box's neighbourhood
+//!    only, scaled to a small face, about half a whole frame's detection cost at 720×576 (a face
+//!    whose box agrees confirms it, otherwise the track is lost):
 //!    an ERT started from a box that lags a fast head shake returns a larger face, the adaptive update
 //!    followed it and the box grew with it (d12, frames 37–41: the eye distance ran from 131 to
 //!    194 px while per-frame ERT's stayed at 119–125; mean distance from per-frame ERT 7.8% IOD
-//!    forward, 2.97% with the two gates; on the other clips the check runs 0–9 times per clip and
+//!    forward, 2.92% with the two gates; on the other clips the check runs 0–9 times per clip and
 //!    never loses the track);
 //!    A measurement whose pose is more than [`TrackerConfig::refine_shift`] of the face scale from the
 //!    prediction (fast motion: the ERT started from a box off the face) gets a second ERT pass from
@@ -62,7 +63,7 @@
 //! smoother_jitter_table --nocapture`, the same figures as `--jitter-report`; "dist" = mean distance
 //! from per-frame ERT, % IOD): jitter ratio forward → smoothed, dist forward → smoothed —
 //! carphone 0.42 → 0.28 (3.74 → 3.15%), d0 0.39 → 0.24 (1.16 → 0.72%), d3 0.37 → 0.23 (1.52 → 0.63%),
-//! d10 0.60 → 0.36 (2.04 → 1.45%), d11 0.87 → 0.76 (1.72 → 0.75%), d12 0.96 → 0.83 (2.97 → 2.75%;
+//! d10 0.60 → 0.36 (2.04 → 1.45%), d11 0.87 → 0.76 (1.72 → 0.75%), d12 0.96 → 0.84 (2.92 → 2.67%;
 //! before the scale gates 0.98 → 0.84, 7.78 → 7.48%),
 //! d13 0.52 → 0.29 (1.69 → 0.73%), d14 0.59 → 0.36 (1.41 → 0.87%), d18 0.35 → 0.19 (1.52 → 0.91%),
 //! d19 0.44 → 0.24 (1.50 → 1.02%), d20 0.56 → 0.38 (1.61 → 0.77%), d6 0.58 → 0.38 (2.40 → 1.71%),
@@ -451,6 +452,12 @@ pub struct Tracker {
 /// scale ([`TrackerConfig::scale_check`]): detector boxes vary more than shapes do.
 const SCALE_CHECK_AGREEMENT: f32 = 0.2;
 
+/// The scale check's detector sees the tracked box's neighbourhood, this many box sides either
+/// side of its centre (room for a face twice the box)...
+const NEAR_MARGIN: f32 = 1.0;
+/// ... scaled so the box is this many pixels wide (dlib's HOG window is 80 px).
+const NEAR_FACE_PX: f32 = 160.0;
+
 /// A tracked iris is searched round its last position ([`crate::iris::locate_iris_near`]); every
 /// this many frames the whole eye is searched again, so a wrong disc cannot hold the track.
 const FULL_IRIS_SEARCH_EVERY: usize = 8;
@@ -587,6 +594,52 @@ impl Tracker {
         self.stats.detections += 1;
         let adapter = self.detector.dlib_adapter();
         faces.get(self.config.face).map(|d| adapter.apply(&d.face))
+    }
+
+    /// The detector run on the neighbourhood of `around` only (the scale check), scaled so the
+    /// face is about [`NEAR_FACE_PX`] wide: a fraction of a whole frame's detection cost. The
+    /// detection nearest `around`'s centre, in frame pixels and the landmark model's convention —
+    /// the tracked face's, whatever other faces the frame holds.
+    fn detect_near(&mut self, rgb: &RgbImage, around: &FaceBox) -> Option<FaceBox> {
+        let t = Instant::now();
+        let (w, h) = rgb.dimensions();
+        let side = around.width.max(around.height);
+        let [cx, cy] = around.centre();
+        let half = NEAR_MARGIN * side;
+        let (x0, y0) = ((cx - half).floor().max(0.0) as u32, (cy - half).floor().max(0.0) as u32);
+        let (x1, y1) = ((cx + half).ceil().min(w as f32) as u32, (cy + half).ceil().min(h as f32) as u32);
+        if !side.is_finite() || x1 < x0 + 16 || y1 < y0 + 16 {
+            return None;
+        }
+        let crop = image::imageops::crop_imm(rgb, x0, y0, x1 - x0, y1 - y0).to_image();
+        let s = (NEAR_FACE_PX / side).min(1.0);
+        let (cw, ch) = (((x1 - x0) as f32 * s).round().max(1.0), ((y1 - y0) as f32 * s).round().max(1.0));
+        let grey = crate::detect::to_grey(&if s < 1.0 {
+            image::imageops::resize(&crop, cw as u32, ch as u32, image::imageops::FilterType::Triangle)
+        } else {
+            crop
+        });
+        let (sx, sy) = ((x1 - x0) as f32 / grey.width() as f32, (y1 - y0) as f32 / grey.height() as f32);
+        let faces = self.detector.detect(&grey);
+        self.stats.detect_time += t.elapsed();
+        self.stats.detections += 1;
+        let adapter = self.detector.dlib_adapter();
+        let dist = |f: &FaceBox| {
+            let [x, y] = f.centre();
+            (x - cx).hypot(y - cy)
+        };
+        faces
+            .iter()
+            .map(|d| {
+                let f = &d.face;
+                adapter.apply(&FaceBox {
+                    left: x0 as f32 + f.left * sx,
+                    top: y0 as f32 + f.top * sy,
+                    width: f.width * sx,
+                    height: f.height * sy,
+                })
+            })
+            .min_by(|a, b| dist(a).total_cmp(&dist(b)))
     }
 
     fn box_ok(&self, b: &FaceBox, w: u32, h: u32) -> bool {
@@ -930,7 +983,8 @@ impl Tracker {
                 if let Some(p) = measured.as_ref().filter(|_| self.config.scale_check > 0.0) {
                     let ls = p.pose.scale().ln();
                     if (ls - self.checked_scale).abs() > self.config.scale_check {
-                        let agrees = match (self.detect(rgb), self.pose_box(&p.pose)) {
+                        let b = self.pose_box(&p.pose);
+                        let agrees = match (b.and_then(|b| self.detect_near(rgb, &b)), b) {
                             (Some(d), Some(b)) => (d.width / b.width).ln().abs() < SCALE_CHECK_AGREEMENT,
                             _ => false,
                         };
@@ -1249,6 +1303,44 @@ mod tests {
             "{json}"
         );
         assert_eq!(serde_json::from_str::<TrackFrame>(&json).unwrap(), h);
+    }
+
+    /// The scale check's detector, run on two faces in one frame (an LFPW face and the same face at
+    /// 0.6 of its size beside it): round each face's annotated box it finds that face, in frame pixels.
+    #[test]
+    fn the_scale_check_finds_the_tracked_face_among_two() {
+        let dir = std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/data/landmarks/lfpw-train"
+        ));
+        let item = &crate::detect::eval::annotated_images(dir, Some(1)).unwrap()[0];
+        let img = image::open(&item.image).unwrap().to_rgb8();
+        let (w, h) = img.dimensions();
+        let small =
+            image::imageops::resize(&img, w * 3 / 5, h * 3 / 5, image::imageops::FilterType::Triangle);
+        let mut both = RgbImage::new(w + small.width(), h);
+        image::imageops::replace(&mut both, &img, 0, 0);
+        image::imageops::replace(&mut both, &small, w as i64, 0);
+        let big_pts = item.points.clone();
+        let small_pts: Vec<Point2> = item
+            .points
+            .iter()
+            .map(|p| {
+                [w as f32 + p[0] * small.width() as f32 / w as f32, p[1] * small.height() as f32 / h as f32]
+            })
+            .collect();
+        let mut t = Tracker::with_default_models(TrackerConfig::default()).unwrap();
+        for pts in [big_pts, small_pts] {
+            let truth = dlib_box_from_landmarks(&pts).unwrap();
+            let found = t.detect_near(&both, &truth).expect("a face round the box");
+            let [a, b] = [found.centre(), truth.centre()];
+            let off = (a[0] - b[0]).hypot(a[1] - b[1]) / truth.width;
+            assert!(off < 0.15, "centre {a:?} against {b:?}");
+            assert!(
+                (found.width / truth.width).ln().abs() < SCALE_CHECK_AGREEMENT,
+                "{found:?} against {truth:?}"
+            );
+        }
     }
 
     #[test]
