@@ -9,14 +9,14 @@
 //!
 //! Measured (`mpeg4face bench track carphone720.mp4`, carphone upscaled to 720×576 with
 //! `ffmpeg -i carphone.mp4 -vf scale=720:576 -c:v libx264 -crf 18 carphone720.mp4`, 120 frames, one
-//! pinned core of the shared 2-core machine, 2026-12-15, load average ≈ 1.6): ours — decode 180 fps,
-//! detection (SeetaFace then Haar) 66 ms, ERT 0.45 ms per face, irises 6.2 ms per face searched over
-//! the whole eye (the continuous locator), Kalman-PCA tracking 137 fps with irises (per frame: grey
-//! 0.72 + landmarks 0.87 + irises 5.1 + detection 0.53 + Kalman/other 0.09 ms; tracked irises are
-//! searched round their last position) and 479 fps without them; every frame tracked with one
-//! detection; dlib 20.0.1 — HOG detection 38 ms, landmarks 0.85 ms per face, re-detection every 10th
-//! frame 199 fps (no irises), detection every frame 22 fps. Ratios: tracking 2.41× dlib's for the same
-//! work (landmarks only), 0.69× with our irises on top; landmark fit 1.87× faster, detection 0.58×.
+//! pinned core of the idle 2-core machine, 2026-12-15, load average ≈ 1): ours — decode 280–305 fps,
+//! detection (dlib's HOG, then SeetaFace) 49 ms, ERT 0.29–0.31 ms per face, irises 1.4 ms per face
+//! searched over the whole eye, Kalman-PCA tracking 337–407 fps with irises (per frame: grey 0.19 +
+//! landmarks 0.43 + irises 1.2–1.7 + detection 0.59 (the start and one scale check) + Kalman/other
+//! 0.05 ms) and 796–817 fps without them; every frame tracked; dlib 20.0.1 — HOG detection 31 ms,
+//! landmarks 0.65–0.70 ms per face, re-detection every 10th frame 256–259 fps (no irises), detection
+//! every frame 31 fps. Ratios: tracking 3.1–3.2× dlib's for the same work (landmarks only), 1.32–1.58×
+//! with our irises on top; landmark fit 2.3× faster, detection 0.63×.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
