@@ -2,9 +2,10 @@
 //! baseline): the same operations as [`super::shade`] and [`crate::mesh::Texture::sample`] per
 //! lane, so the same bytes as the scalar path.
 //!
-//! Why by hand: the lips and brows of the default face are painted in texture space, and their
-//! pixels cost 1.4× the vertex-coloured ones in the scalar path — four `floorf` calls (x86-64's
-//! baseline has no rounding instruction), twelve texel reads and three separate blends a pixel.
+//! Why by hand: the lips and brows of the default face are painted in texture space, and in the
+//! scalar path their pixels made the whole frame 1.44× slower than the per-vertex paint — four
+//! `floorf` calls a pixel (x86-64's baseline has no rounding instruction), twelve texel reads and
+//! three separate blends; with this path, 1.25×.
 //! Here the perspective divide, the wrap and the texel addresses are computed for four pixels in
 //! one register, and each pixel's bilinear blend runs on its three channels at once.
 
@@ -20,7 +21,7 @@ const SMALL: f32 = 4_194_304.0; // 2²²
 /// `floor` for |a| < 2³¹: truncate, then step down where truncation went up.
 #[inline(always)]
 fn floor4(a: __m128) -> __m128 {
-    // SAFETY: SSE2 is in the x86-64 baseline; the loads and stores below are unaligned ones.
+    // SAFETY: SSE2 is in the x86-64 baseline.
     unsafe {
         let t = _mm_cvtepi32_ps(_mm_cvttps_epi32(a));
         _mm_sub_ps(t, _mm_and_ps(_mm_cmpgt_ps(t, a), _mm_set1_ps(1.0)))
@@ -30,7 +31,7 @@ fn floor4(a: __m128) -> __m128 {
 /// The texel at byte offset `i` as four f32 lanes (r, g, b, anything finite).
 #[inline(always)]
 fn texel(rgb: &[u8], i: usize) -> __m128 {
-    // SAFETY: SSE2 is in the x86-64 baseline; the loads and stores below are unaligned ones.
+    // SAFETY: SSE2 is in the x86-64 baseline.
     unsafe {
         let word = match rgb.get(i..i + 4) {
             Some(b) => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
