@@ -91,6 +91,9 @@ struct Ours {
     track_iris_ms: f64,
     track_detect_ms: f64,
     track_kalman_other_ms: f64,
+    /// Eye searches while tracking: `[window, whole eye (periodic), whole eye (window best on its
+    /// border)]`.
+    track_iris_searches: [usize; 3],
     track_with_decode_fps: f64,
     /// The same tracking without the iris locator: the work dlib's loop does (landmarks only).
     track_no_iris_fps: f64,
@@ -292,6 +295,7 @@ fn run_track(a: &BenchTrackArgs) -> anyhow::Result<()> {
         track_iris_ms: i,
         track_detect_ms: d,
         track_kalman_other_ms: (total_ms - g - l - i - d).max(0.0),
+        track_iris_searches: st.iris_searches,
         track_with_decode_fps: n as f64 / (decode_s + track_s),
         track_no_iris_fps,
         per_frame_detection_fps: per_frame_fps,
@@ -342,6 +346,8 @@ fn run_track(a: &BenchTrackArgs) -> anyhow::Result<()> {
         "      per frame: grey {:.3} + landmarks {:.3} + irises {:.3} + detection {:.3} + Kalman/other {:.3} ms",
         o.track_grey_ms, o.track_landmark_ms, o.track_iris_ms, o.track_detect_ms, o.track_kalman_other_ms
     );
+    let [win, whole, border] = o.track_iris_searches;
+    println!("      eye searches: {win} in a window, {whole} whole eye (periodic), {border} whole eye (window best on its border)");
     println!("    tracking incl. decode     {:8.1} fps", o.track_with_decode_fps);
     println!("    tracking without irises   {:8.1} fps (landmarks only, as the peer)", o.track_no_iris_fps);
     println!("    detect + ERT every frame  {:8.1} fps", o.per_frame_detection_fps);

@@ -164,21 +164,35 @@ pub fn locate_irises(grey: &GrayImage, landmarks: &[Point2], params: &IrisParams
 }
 
 /// As [`locate_irises`], each eye searched round where its iris was (`near`, image pixels; see
-/// [`locate_iris_near`]).
+/// [`locate_iris_near`]); with each eye's result, how it was searched.
 pub fn locate_irises_near(
     grey: &GrayImage,
     landmarks: &[Point2],
     params: &IrisParams,
     near: [Option<Point2>; 2],
-) -> [Option<Iris>; 2] {
+) -> [(Option<Iris>, IrisSearch); 2] {
     if landmarks.len() < 48 {
-        return [None, None];
+        return [(None, IrisSearch::None); 2];
     }
     let eye = |idx: [usize; 6]| -> [Point2; 6] { idx.map(|i| landmarks[i]) };
     [
-        locate_iris_near(grey, &eye(LEFT_EYE), params, near[0]),
-        locate_iris_near(grey, &eye(RIGHT_EYE), params, near[1]),
+        locate_iris_searched(grey, &eye(LEFT_EYE), params, near[0]),
+        locate_iris_searched(grey, &eye(RIGHT_EYE), params, near[1]),
     ]
+}
+
+/// Which circles an iris search scored (the tracker counts them: the whole eye costs about twice a
+/// window).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IrisSearch {
+    /// No search: a closed, too small or flat eye, or bad input.
+    None,
+    /// The window round the last position (and the coarse grid of the rest of the eye).
+    Window,
+    /// The whole eye, asked for (no `near`) ...
+    WholeEye,
+    /// ... or because the window's best lay on its border.
+    WholeEyeFromBorder,
 }
 
 /// Eye aspect ratio: mean of the two lid openings over the corner distance.
@@ -416,10 +430,16 @@ fn signed_distance(poly: &[[f32; 2]], x: f32, y: f32) -> f32 {
 /// ±this distance from the (dilated) lid polygon, so it moves continuously with the landmarks.
 const MASK_SOFTNESS: f32 = 3.0;
 
-/// A tap's bilinear weights applied to its four neighbours, lane by lane.
+/// A tap's bilinear weights applied to its four neighbours, lane by lane. A plain loop, not
+/// `std::array::from_fn`: that one's helper was left out of line, compiled for the baseline CPU
+/// (four SSE lanes, results through memory), and took a quarter of the iris time.
 #[inline(always)]
 fn blend(w: &[f32; 4], [a, b, c, d]: [[f32; LANES]; 4]) -> [f32; LANES] {
-    std::array::from_fn(|k| w[0] * a[k] + w[1] * b[k] + w[2] * c[k] + w[3] * d[k])
+    let mut out = [0.0f32; LANES];
+    for k in 0..LANES {
+        out[k] = w[0] * a[k] + w[1] * b[k] + w[2] * c[k] + w[3] * d[k];
+    }
+    out
 }
 
 #[inline(always)]
@@ -928,13 +948,24 @@ pub fn locate_iris_near(
     params: &IrisParams,
     near: Option<Point2>,
 ) -> Option<Iris> {
+    locate_iris_searched(grey, eye, params, near).0
+}
+
+/// [`locate_iris_near`], and how it searched.
+pub fn locate_iris_searched(
+    grey: &GrayImage,
+    eye: &[Point2; 6],
+    params: &IrisParams,
+    near: Option<Point2>,
+) -> (Option<Iris>, IrisSearch) {
+    let none = (None, IrisSearch::None);
     if grey.width() < 2 || grey.height() < 2 || eye.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
-        return None;
+        return none;
     }
     let (c0, c1) = (eye[0], eye[3]);
     let width = (c1[0] - c0[0]).hypot(c1[1] - c0[1]);
     if width < params.min_eye_width || eye_aspect_ratio(eye) < params.closed_ratio {
-        return None;
+        return none;
     }
     // Patch frame: corners horizontal (whichever corner is on the image left comes first).
     let (l, r) = if c0[0] <= c1[0] { (c0, c1) } else { (c1, c0) };
@@ -951,7 +982,7 @@ pub fn locate_iris_near(
         || grey.width() >= 1 << 15
         || grey.height() >= 1 << 15
     {
-        return None;
+        return none;
     }
     let poly: Vec<[f32; 2]> = eye.iter().map(|&p| frame.to_patch(p)).collect();
     let cx = poly.iter().map(|p| p[0]).sum::<f32>() / 6.0;
@@ -969,13 +1000,13 @@ pub fn locate_iris_near(
     let mut masked: Vec<(f32, f32)> =
         pix.iter().zip(&mask).filter(|(_, &m)| m > 0.0).map(|(&p, &m)| (p, m)).collect();
     if mask.iter().sum::<f32>() < 30.0 {
-        return None;
+        return none;
     }
     masked.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (q10, q90) = (weighted_quantile(&masked, 0.1), weighted_quantile(&masked, 0.9));
     let contrast = q90 - q10;
     if contrast < params.min_contrast {
-        return None;
+        return none;
     }
     let thr = 0.5 * (q10 + q90);
     let mut patch = Patch::padded(pw, ph, &pix, &mask);
@@ -1058,11 +1089,12 @@ pub fn locate_iris_near(
             all
         })
     });
-    let candidates = match windowed {
-        Some(c) => c,
-        None => grid(None, 1),
+    let (candidates, how) = match (windowed, window) {
+        (Some(c), _) => (c, IrisSearch::Window),
+        (None, Some(_)) => (grid(None, 1), IrisSearch::WholeEyeFromBorder),
+        (None, None) => (grid(None, 1), IrisSearch::WholeEye),
     };
-    let mut best = best_of(&candidates)?;
+    let Some(mut best) = best_of(&candidates) else { return (None, how) };
     // Pattern search to an eighth of a patch pixel round the best grid point: the local maximum of a
     // continuous score, so the answer moves continuously with the image and the landmarks as long as
     // the same maximum stays the best.
@@ -1098,7 +1130,7 @@ pub fn locate_iris_near(
     // Plausibility: a disc darker than its surround, centred where the lid mask is not zero (inside
     // the lid contour, dilated as the mask is, up to the mask's soft edge).
     if best.score <= 0.0 || signed_distance(&dilated, best.u, best.v) <= -MASK_SOFTNESS {
-        return None;
+        return (None, how);
     }
     // The iris's sides: limbus against sclera on the left and on the right (a lash line or the crease
     // of a closed eye is dark along the lid, with no bright sclera beside it).
@@ -1129,7 +1161,7 @@ pub fn locate_iris_near(
     // line of a lowered lid).
     let size = ((r_max - best.r) / 1.5).clamp(0.0, 1.0);
     let confidence = (best.score / 0.5).min(1.0) * margin * ((lateral - 0.02) / 0.15).clamp(0.0, 1.0) * size;
-    Some(Iris { centre: frame.to_image(best.u, best.v), radius: best.r * scale, confidence })
+    (Some(Iris { centre: frame.to_image(best.u, best.v), radius: best.r * scale, confidence }), how)
 }
 
 #[cfg(test)]

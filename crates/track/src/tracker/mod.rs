@@ -135,7 +135,7 @@ use serde::{Deserialize, Serialize};
 use crate::detect::adapter::dlib_box_from_landmarks;
 use crate::detect::{FaceDetector, FallbackDetector};
 use crate::ert::{grey_like_dlib, ShapePredictor};
-use crate::iris::{locate_irises_near, IrisParams};
+use crate::iris::{locate_irises_near, IrisParams, IrisSearch};
 use crate::landmarks::{FaceBox, Point2};
 use crate::shape::Similarity2;
 use crate::video::{Frame, VideoError, VideoReader};
@@ -397,6 +397,9 @@ pub struct TrackerStats {
     pub grey_time: Duration,
     /// Time spent locating irises.
     pub iris_time: Duration,
+    /// Eye searches by kind: `[window, whole eye (asked for), whole eye (the window's best on its
+    /// border)]` ([`crate::iris::IrisSearch`]).
+    pub iris_searches: [usize; 3],
 }
 
 const POSE: usize = 4;
@@ -896,7 +899,16 @@ impl Tracker {
                     self.since_full_iris_search = 0;
                     [None, None]
                 };
-                let raw = locate_irises_near(&grey, points, &IrisParams::default(), near);
+                let searched = locate_irises_near(&grey, points, &IrisParams::default(), near);
+                for (_, how) in searched {
+                    match how {
+                        IrisSearch::None => {}
+                        IrisSearch::Window => self.stats.iris_searches[0] += 1,
+                        IrisSearch::WholeEye => self.stats.iris_searches[1] += 1,
+                        IrisSearch::WholeEyeFromBorder => self.stats.iris_searches[2] += 1,
+                    }
+                }
+                let raw = searched.map(|(i, _)| i);
                 self.near_irises = raw.map(|i| i.map(|i| i.centre));
                 let mut found = raw.map(|f| f.filter(|i| i.confidence >= min));
                 if self.config.kalman {
