@@ -64,6 +64,10 @@ pub struct LandmarkReport {
     pub mean_inter_ocular_px: f64,
     /// Per-image NME68 (fractions), sorted ascending, for the CED curve.
     pub nme68_sorted: Vec<f64>,
+    /// NME68 in % per detected image, by file name (to compare pipelines image by image, e.g. with
+    /// `bench/dlib_eval_landmarks.py`).
+    #[serde(default)]
+    pub nme68_by_image: std::collections::BTreeMap<String, f64>,
     pub missed: Vec<String>,
 }
 
@@ -115,6 +119,7 @@ pub fn summarise(
         e_px: found.iter().map(|e| e.mean_px).sum::<f64>() / n,
         mean_inter_ocular_px: found.iter().map(|e| e.inter_ocular_px).sum::<f64>() / n,
         nme68_sorted: sorted,
+        nme68_by_image: errors.iter().filter_map(|(n, e)| e.map(|e| (n.clone(), 100.0 * e.nme68))).collect(),
         missed: errors.iter().filter(|e| e.1.is_none()).map(|e| e.0.clone()).collect(),
     }
 }
@@ -223,6 +228,8 @@ mod tests {
         assert!((r.nme68_median_pct - 4.0).abs() < 1e-9);
         assert!((r.failure_rate_8pct - 1.0 / 3.0).abs() < 1e-9);
         assert_eq!(r.missed, vec!["d".to_string()]);
+        assert_eq!(r.nme68_by_image.len(), 3);
+        assert!((r.nme68_by_image["c"] - 10.0).abs() < 1e-9 && !r.nme68_by_image.contains_key("d"));
         let ced = r.ced(0.08, 4);
         assert_eq!(ced.last().unwrap().1, 0.5, "2 of 4 images at or under 8%");
     }
