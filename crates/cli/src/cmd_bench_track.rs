@@ -9,14 +9,17 @@
 //!
 //! Measured (`mpeg4face bench track carphone720.mp4`, carphone upscaled to 720×576 with
 //! `ffmpeg -i carphone.mp4 -vf scale=720:576 -c:v libx264 -crf 18 carphone720.mp4`, 120 frames, one
-//! pinned core of the idle 2-core machine, 2026-12-15, load average ≈ 1): ours — decode 280–305 fps,
-//! detection (dlib's HOG, then SeetaFace) 49 ms, ERT 0.29–0.31 ms per face, irises 1.4 ms per face
-//! searched over the whole eye, Kalman-PCA tracking 337–407 fps with irises (per frame: grey 0.19 +
-//! landmarks 0.43 + irises 1.2–1.7 + detection 0.59 (the start and one scale check) + Kalman/other
-//! 0.05 ms) and 796–817 fps without them; every frame tracked; dlib 20.0.1 — HOG detection 31 ms,
-//! landmarks 0.65–0.70 ms per face, re-detection every 10th frame 256–259 fps (no irises), detection
-//! every frame 31 fps. Ratios: tracking 3.1–3.2× dlib's for the same work (landmarks only), 1.32–1.58×
-//! with our irises on top; landmark fit 2.3× faster, detection 0.63×.
+//! pinned core of the idle 2-core machine, 2026-12-15, load average ≈ 1, four runs; this machine's
+//! dlib is slower than the previous session's): ours — detection (SeetaFace) 59–60 ms, ERT
+//! 0.31–0.33 ms per face, irises 0.82–0.83 ms per face searched over the whole eye, Kalman-PCA tracking
+//! 437–449 fps with irises (per frame: grey 0.20 + landmarks 0.52–0.55 (161 fits for 120 frames:
+//! second passes after fast motion) + irises 0.77–0.79 + detection 0.68–0.70 (the start and one scale
+//! check) + Kalman/other 0.06 ms) and 691–722 fps without them; every frame tracked; dlib 20.0.1 — HOG
+//! detection 37–38 ms, landmarks 0.77–0.81 ms per face, re-detection every 10th frame 203–210 fps (no
+//! irises). Ratios: tracking **2.12–2.15×** dlib's with our irises on top, 3.31–3.46× for the same work
+//! (landmarks only); landmark fit 2.45–2.51× faster, detection 0.62–0.64×. The build before this
+//! session's iris fix, on the same machine the same day: 1.62–1.81× with irises (irises 1.46–1.67 ms a
+//! frame).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -94,6 +97,8 @@ struct Ours {
     /// Eye searches while tracking: `[window, whole eye (periodic), whole eye (window best on its
     /// border)]`.
     track_iris_searches: [usize; 3],
+    /// Landmark fits while tracking (more than one a frame: second passes after fast motion).
+    track_landmark_calls: usize,
     track_with_decode_fps: f64,
     /// The same tracking without the iris locator: the work dlib's loop does (landmarks only).
     track_no_iris_fps: f64,
@@ -296,6 +301,7 @@ fn run_track(a: &BenchTrackArgs) -> anyhow::Result<()> {
         track_detect_ms: d,
         track_kalman_other_ms: (total_ms - g - l - i - d).max(0.0),
         track_iris_searches: st.iris_searches,
+        track_landmark_calls: st.landmark_calls,
         track_with_decode_fps: n as f64 / (decode_s + track_s),
         track_no_iris_fps,
         per_frame_detection_fps: per_frame_fps,
@@ -346,6 +352,7 @@ fn run_track(a: &BenchTrackArgs) -> anyhow::Result<()> {
         "      per frame: grey {:.3} + landmarks {:.3} + irises {:.3} + detection {:.3} + Kalman/other {:.3} ms",
         o.track_grey_ms, o.track_landmark_ms, o.track_iris_ms, o.track_detect_ms, o.track_kalman_other_ms
     );
+    println!("      landmark fits: {} for {} frames", o.track_landmark_calls, r.frames);
     let [win, whole, border] = o.track_iris_searches;
     println!("      eye searches: {win} in a window, {whole} whole eye (periodic), {border} whole eye (window best on its border)");
     println!("    tracking incl. decode     {:8.1} fps", o.track_with_decode_fps);

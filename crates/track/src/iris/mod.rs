@@ -92,6 +92,13 @@
 //! `None`. `iris::tests::row_scores_match_the_circle_score` checks the vector rows against the
 //! circle score.
 //!
+//! The row scorer's bilinear blend is a plain loop: written with `std::array::from_fn` its helper was
+//! left out of line and compiled for the baseline CPU (four SSE lanes, results through memory) inside
+//! the AVX-512 function, a quarter of the iris time. `cargo bench -p track --bench iris` (8 tracked
+//! frames of d0, both eyes, idle machine): whole eyes 14.85 → 7.10 ms, tracking windows 9.28 → 6.15 ms,
+//! the same bits; in `mpeg4face bench track carphone720.mp4` irises 0.77–0.79 ms a frame while
+//! tracking (were 1.46–1.67 ms on the same machine), tracking with irises 2.12–2.15× dlib's
+//! re-detecting tracker. Earlier measurements, for the record —
 //! `mpeg4face bench track carphone720.mp4` (carphone upscaled to 720×576, one pinned core, shared
 //! machine at load 4–6, this build and the previous one alternately, three runs each): irises in
 //! Kalman tracking (each iris searched round its last position, the whole eye every 8th frame or when
