@@ -82,6 +82,11 @@ pub struct TrackArgs {
     /// With --jitter-report: print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// With --jitter-report: another tool's track of the same video (track.json format, e.g. dlib's
+    /// own per-frame pipeline from `bench/dlib_video_pipeline.py VIDEO --landmarks dlib.json`): its
+    /// jitter is reported beside ours, with the ratios and our distance from its landmarks.
+    #[arg(long, requires = "jitter_report")]
+    pub peer_track: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -274,6 +279,24 @@ struct Report {
     forward_distance_from_per_frame_pct: Option<f64>,
     /// The same for the iris centres.
     iris_jitter_ratio: Option<f64>,
+    /// With `--peer-track`: the peer track's jitter and frames, our three modes' jitter over its, and
+    /// the mean distance of our smoothed and per-frame landmarks from its (% IOD).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    peer: Option<PeerReport>,
+}
+
+#[derive(Serialize)]
+struct PeerReport {
+    track: String,
+    method: String,
+    frames: usize,
+    tracked: usize,
+    jitter: Option<Jitter>,
+    kalman_over_peer: Option<f64>,
+    forward_over_peer: Option<f64>,
+    per_frame_over_peer: Option<f64>,
+    kalman_distance_pct: Option<f64>,
+    per_frame_distance_pct: Option<f64>,
 }
 
 fn mode_report(track: &Track, stats: &TrackerStats, secs: f64) -> ModeReport {
@@ -348,7 +371,39 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
         _ => None,
     };
+    let peer = match &a.peer_track {
+        None => None,
+        Some(p) => {
+            let t = crate::cmd_map::read_track(p)?;
+            if t.frames.len() != n {
+                return Err(user(format!(
+                    "{}: {} frames, but {} has {n}: a peer track must cover the same frames",
+                    p.display(),
+                    t.frames.len(),
+                    video.display()
+                )));
+            }
+            let pj = jitter(&t.frames);
+            let over = |k: Option<Jitter>| match (k, pj) {
+                (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
+                _ => None,
+            };
+            Some(PeerReport {
+                track: p.display().to_string(),
+                method: t.method.clone(),
+                frames: t.frames.len(),
+                tracked: t.tracked_frames(),
+                jitter: pj,
+                kalman_over_peer: over(kalman.jitter),
+                forward_over_peer: over(kalman_forward.jitter),
+                per_frame_over_peer: over(per_frame.jitter),
+                kalman_distance_pct: track::tracker::mean_distance_pct(&tracks[1].frames, &t.frames),
+                per_frame_distance_pct: track::tracker::mean_distance_pct(&tracks[2].frames, &t.frames),
+            })
+        }
+    };
     let r = Report {
+        peer,
         video: video.display().to_string(),
         width: info.width,
         height: info.height,
@@ -388,6 +443,25 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
     }
     if let Some(x) = r.iris_jitter_ratio {
         println!("  iris jitter kalman / per-frame = {x:.3}");
+    }
+    if let Some(p) = &r.peer {
+        let f = |x: Option<f64>| x.map_or("n/a".to_string(), |x| format!("{x:.3}"));
+        println!(
+            "  peer {} ({}): tracked {}/{}  jitter {}",
+            p.track,
+            p.method,
+            p.tracked,
+            p.frames,
+            p.jitter.map_or("n/a".to_string(), |j| format!("{:.3}% IOD", j.mean_pct))
+        );
+        println!(
+            "  jitter / peer's: kalman (smoothed) {}, forward {}, our per-frame {}; distance from the peer's landmarks: smoothed {}% IOD, our per-frame {}% IOD",
+            f(p.kalman_over_peer),
+            f(p.forward_over_peer),
+            f(p.per_frame_over_peer),
+            f(p.kalman_distance_pct),
+            f(p.per_frame_distance_pct)
+        );
     }
     Ok(())
 }
