@@ -346,3 +346,47 @@ fn row_scores_match_the_circle_score() {
     }
     assert!(checked > 1000, "{checked}");
 }
+
+/// What `locate_iris_searched` reports: the whole eye without `near`; the window round the iris
+/// found there, with the same iris as the whole-eye search (within the refinement's eighth of a patch
+/// pixel); with `near` half an eye width beside the iris, either the whole eye again (the window's
+/// best on its border, heading for the iris) or the window with the coarse grid of the rest of the
+/// eye, which finds the iris there — the same iris as the whole-eye search either way.
+#[test]
+fn searches_report_what_they_scored() {
+    let (mut windows, mut from_border, mut recovered, mut open) = (0, 0, 0, 0);
+    for seed in 0..40 {
+        let s = render_scene(seed, 0.0);
+        let grey = grey_like_dlib(&s.image);
+        for (k, idx) in [LEFT_EYE, RIGHT_EYE].into_iter().enumerate() {
+            let eye: [Point2; 6] = idx.map(|i| s.landmarks[i]);
+            let (whole, how) = locate_iris_searched(&grey, &eye, &IrisParams::default(), None);
+            let Some(whole) = whole.filter(|_| s.truth[k].is_some()) else { continue };
+            open += 1;
+            assert_eq!(how, IrisSearch::WholeEye);
+            let (near, how) = locate_iris_searched(&grey, &eye, &IrisParams::default(), Some(whole.centre));
+            if how == IrisSearch::Window {
+                windows += 1;
+                let n = near.expect("the window holds the iris");
+                let tol = 0.2 * s.eye_widths[k] / PATCH_EYE_WIDTH;
+                let d = (n.centre[0] - whole.centre[0]).hypot(n.centre[1] - whole.centre[1]);
+                assert!(d <= tol, "scene {seed} eye {k}: window {n:?} vs whole {whole:?}");
+            }
+            // Half an eye width beside the iris, along the corners.
+            let (c0, c3) = (eye[0], eye[3]);
+            let off = [whole.centre[0] + 0.5 * (c3[0] - c0[0]).abs(), whole.centre[1]];
+            let (got, how) = locate_iris_searched(&grey, &eye, &IrisParams::default(), Some(off));
+            assert!(matches!(how, IrisSearch::WholeEyeFromBorder | IrisSearch::Window), "{how:?}");
+            from_border += usize::from(how == IrisSearch::WholeEyeFromBorder);
+            let g = got.expect("an iris");
+            let d = (g.centre[0] - whole.centre[0]).hypot(g.centre[1] - whole.centre[1]);
+            recovered += usize::from(d <= 0.1 * s.eye_widths[k]);
+        }
+    }
+    assert!(open >= 50, "{open}");
+    assert!(windows as f32 >= 0.9 * open as f32, "{windows} windows of {open}");
+    assert!(from_border as f32 >= 0.25 * open as f32, "{from_border} border fallbacks of {open}");
+    assert!(recovered as f32 >= 0.9 * open as f32, "{recovered} of {open} found from a displaced window");
+    let nothing = locate_iris_searched(&GrayImage::new(1, 1), &[[0.0; 2]; 6], &IrisParams::default(), None);
+    assert_eq!(nothing, (None, IrisSearch::None));
+}
