@@ -326,6 +326,22 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         n += 1;
     }
     let decode_fps = n as f64 / t.elapsed().as_secs_f64().max(1e-9);
+    // The peer track is checked before the two tracking runs, so a wrong file fails at once.
+    let peer_track = match &a.peer_track {
+        None => None,
+        Some(p) => {
+            let t = crate::cmd_map::read_track(p)?;
+            if t.frames.len() != n {
+                return Err(user(format!(
+                    "{}: {} frames, but {} has {n}: a peer track must cover the same frames",
+                    p.display(),
+                    t.frames.len(),
+                    video.display()
+                )));
+            }
+            Some((p, t))
+        }
+    };
     let mut modes = Vec::new();
     let mut tracks = Vec::new();
     for kalman in [true, false] {
@@ -371,18 +387,9 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
         (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
         _ => None,
     };
-    let peer = match &a.peer_track {
+    let peer = match peer_track {
         None => None,
-        Some(p) => {
-            let t = crate::cmd_map::read_track(p)?;
-            if t.frames.len() != n {
-                return Err(user(format!(
-                    "{}: {} frames, but {} has {n}: a peer track must cover the same frames",
-                    p.display(),
-                    t.frames.len(),
-                    video.display()
-                )));
-            }
+        Some((p, t)) => {
             let pj = jitter(&t.frames);
             let over = |k: Option<Jitter>| match (k, pj) {
                 (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
