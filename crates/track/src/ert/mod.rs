@@ -528,15 +528,8 @@ impl ShapePredictor {
             let block = BLOCK.min(cascade.trees - tree);
             for (k, off) in offsets[..block].iter_mut().enumerate() {
                 let t = tree + k;
-                let splits = &cascade.splits[t * ns..(t + 1) * ns];
-                let mut i = 0usize;
-                while i < ns {
-                    let s = splits[i];
-                    let go_left =
-                        (values[s.idx1 as usize] as f32 - values[s.idx2 as usize] as f32) > s.thresh;
-                    i = 2 * i + 2 - go_left as usize;
-                }
-                *off = t * leaf_stride + (i - ns) * SHAPE_LEN;
+                *off =
+                    t * leaf_stride + leaf_index(&cascade.splits[t * ns..(t + 1) * ns], values) * SHAPE_LEN;
                 prefetch(&leaves[*off..*off + SHAPE_LEN]);
             }
             // Column blocks of W floats of the shape stay in registers across the block's trees (8
