@@ -299,6 +299,14 @@ struct PeerReport {
     per_frame_distance_pct: Option<f64>,
 }
 
+/// `a`'s jitter over `b`'s, when both exist and `b`'s is positive.
+fn ratio_of(a: Option<Jitter>, b: Option<Jitter>) -> Option<f64> {
+    match (a, b) {
+        (Some(a), Some(b)) if b.mean_pct > 0.0 => Some(a.mean_pct / b.mean_pct),
+        _ => None,
+    }
+}
+
 fn mode_report(track: &Track, stats: &TrackerStats, secs: f64) -> ModeReport {
     let per = |d: std::time::Duration, n: usize| if n == 0 { 0.0 } else { d.as_secs_f64() * 1e3 / n as f64 };
     ModeReport {
@@ -374,27 +382,18 @@ fn report(a: &TrackArgs) -> anyhow::Result<()> {
     let per_frame = modes.pop().context("three modes")?;
     let kalman_forward = modes.pop().context("three modes")?;
     let kalman = modes.pop().context("three modes")?;
-    let ratio = |k: Option<Jitter>| match (k, per_frame.jitter) {
-        (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
-        _ => None,
-    };
+    let ratio = |k: Option<Jitter>| ratio_of(k, per_frame.jitter);
     let jitter_ratio = ratio(kalman.jitter);
     let forward_jitter_ratio = ratio(kalman_forward.jitter);
     let distance_from_per_frame_pct = track::tracker::mean_distance_pct(&tracks[1].frames, &tracks[2].frames);
     let forward_distance_from_per_frame_pct =
         track::tracker::mean_distance_pct(&tracks[0].frames, &tracks[2].frames);
-    let iris_jitter_ratio = match (kalman.iris_jitter, per_frame.iris_jitter) {
-        (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
-        _ => None,
-    };
+    let iris_jitter_ratio = ratio_of(kalman.iris_jitter, per_frame.iris_jitter);
     let peer = match peer_track {
         None => None,
         Some((p, t)) => {
             let pj = jitter(&t.frames);
-            let over = |k: Option<Jitter>| match (k, pj) {
-                (Some(k), Some(p)) if p.mean_pct > 0.0 => Some(k.mean_pct / p.mean_pct),
-                _ => None,
-            };
+            let over = |k: Option<Jitter>| ratio_of(k, pj);
             Some(PeerReport {
                 track: p.display().to_string(),
                 method: t.method.clone(),
