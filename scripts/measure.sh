@@ -64,9 +64,11 @@ summary=()
 for m in "${selected[@]}"; do
   IFS='|' read -r name file test dur <<<"$m"
   if [[ "$file" == lib ]]; then target=(--lib); else target=(--test "$file"); fi
-  echo "== $name: cargo test -p track --release ${target[*]} -- --ignored --exact $test --nocapture (about $dur)"
+  # --workspace, not -p track: the workspace's unified features, so the release build of the whole
+  # workspace is reused instead of a second build of track and its dependencies.
+  echo "== $name: cargo test --workspace --release ${target[*]} -- --ignored --exact $test --nocapture (about $dur)"
   start=$(date +%s)
-  cargo test -q -p track --release "${target[@]}" -- --ignored --exact "$test" --nocapture >"$logs/$name.log" 2>&1
+  cargo test -q --workspace --release "${target[@]}" -- --ignored --exact "$test" --nocapture >"$logs/$name.log" 2>&1
   rc=$?
   secs=$(( $(date +%s) - start ))
   if [[ $rc -eq 0 ]]; then verdict=passed; else verdict=FAILED; failed+=("$name"); fi

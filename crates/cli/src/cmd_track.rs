@@ -144,7 +144,7 @@ fn open_input(a: &TrackArgs) -> anyhow::Result<(VideoReader, String)> {
             PixFmt::Rgb24 => "rgb24",
             PixFmt::Gray => "gray",
         };
-        let spec: RawSpec = format!("{size}:{fmt}").parse().map_err(|_: String| {
+        let spec: RawSpec = format!("{size}:{fmt}").parse().map_err(|_: track::video::RawSpecError| {
             user(format!("--stdin {size:?}: expected the frame size as WxH, e.g. 640x480"))
         })?;
         if !(a.fps.is_finite() && a.fps > 0.0) {

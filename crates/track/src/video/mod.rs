@@ -19,7 +19,7 @@ use frame::FrameSource;
 pub use crate::error::VideoError;
 pub use ffmpeg::VideoWriter;
 pub use frame::{Frame, OpenOptions, VideoInfo};
-pub use raw::{RawFormat, RawSpec};
+pub use raw::{RawFormat, RawSpec, RawSpecError};
 
 /// An open video: an iterator of frames plus the stream's [`VideoInfo`].
 ///

@@ -27,11 +27,26 @@ pub struct RawSpec {
     pub format: RawFormat,
 }
 
-impl FromStr for RawSpec {
-    type Err = String;
+/// A raw frame spec that is not `WxH`, `WxH:rgb24` or `WxH:gray`; holds the text found.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RawSpecError {
+    /// The text that did not parse.
+    pub found: String,
+}
 
-    fn from_str(s: &str) -> Result<Self, String> {
-        let bad = || format!("expected WxH, WxH:rgb24 or WxH:gray, found {s:?}");
+impl std::fmt::Display for RawSpecError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "expected WxH, WxH:rgb24 or WxH:gray, found {:?}", self.found)
+    }
+}
+
+impl std::error::Error for RawSpecError {}
+
+impl FromStr for RawSpec {
+    type Err = RawSpecError;
+
+    fn from_str(s: &str) -> Result<Self, RawSpecError> {
+        let bad = || RawSpecError { found: s.to_string() };
         let (size, fmt) = s.split_once(':').unwrap_or((s, "rgb24"));
         let (w, h) = size.split_once(['x', 'X']).ok_or_else(bad)?;
         let width = w.trim().parse().map_err(|_| bad())?;
