@@ -45,11 +45,15 @@ struct Export {
 }
 
 fn export() -> Export {
+    export_named(animate::gltf::MorphNames::Fap)
+}
+
+fn export_named(names: animate::gltf::MorphNames) -> Export {
     let model = FaceModel::canonical(&data()).unwrap();
     let engine = FapEngine::new(&model);
     let (seq, _) =
         fba::fapfile::read(&data().join("fap/xface/joy.fap"), fba::ReadOptions { lenient: true }).unwrap();
-    let (text, bin, _) = animate::gltf::build_with_extras(&model, &engine, &seq, Some(json!({}))).unwrap();
+    let (text, bin, _) = animate::gltf::build_named(&model, &engine, &seq, Some(json!({})), names).unwrap();
     let doc: Value = serde_json::from_str(&text).unwrap();
     let source_vertex: Vec<usize> =
         serde_json::from_value(doc["extras"]["mpeg4face"]["source_vertex"].clone()).unwrap();
@@ -138,6 +142,97 @@ fn blender_imports_the_animation_and_its_vertices_follow_the_engine() {
         "FAP {fap_neg} = {v_neg} at frame {k_neg}; max error {:?} m",
         r["max_error_m"].as_array().unwrap()
     );
+}
+
+/// Import `e.glb` in Blender and return its report on the evaluated vertices at `samples` against
+/// `expected` (model units, one position list per sample).
+fn blender_report(e: &Export, samples: &[usize], expected: &[Vec<[f32; 3]>]) -> Value {
+    let to_m = |p: [f32; 3]| p.map(|c| c as f64 * e.metres);
+    let expected: Vec<Vec<[f64; 3]>> =
+        expected.iter().map(|pos| e.source_vertex.iter().map(|&v| to_m(pos[v])).collect()).collect();
+    let rest: Vec<[f64; 3]> = e.source_vertex.iter().map(|&v| to_m(e.model.mesh.positions[v])).collect();
+    // eyeball rotations are linearised morph targets: not compared
+    let eye: std::collections::HashSet<usize> =
+        e.model.eyes.iter().flat_map(|x| x.vertices.iter().map(|&v| v as usize)).collect();
+    let skip: Vec<usize> =
+        (0..e.source_vertex.len()).filter(|&i| eye.contains(&e.source_vertex[i])).collect();
+    let dir = e.glb.parent().unwrap();
+    let spec = dir.join("expected.json");
+    std::fs::write(
+        &spec,
+        json!({"samples": samples, "expected": expected, "rest": rest, "skip": skip}).to_string(),
+    )
+    .unwrap();
+    let out = dir.join("blender.json");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/viewers/blender_check.py");
+    let run = Command::new("blender")
+        .args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"])
+        .arg(&script)
+        .arg("--")
+        .args([&e.glb, &spec, &out])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success() && out.exists(),
+        "blender failed:\n{}\n{}",
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr)
+    );
+    serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap()
+}
+
+#[test]
+fn blender_plays_the_arkit_named_glb_on_arkit_shape_keys() {
+    let blender = Command::new("blender").arg("--version").output().is_ok_and(|o| o.status.success());
+    if require("blender", blender).is_none() {
+        return;
+    }
+    let mapping = animate::arkit::ArkitMapping::load(&data()).unwrap();
+    let e = export_named(animate::gltf::MorphNames::Arkit(&mapping));
+    let frames = player::held_frames(&e.seq);
+    let columns = mapping.shape_faps();
+    let samples = vec![0usize, 20, 35, 60, frames.len() - 1];
+    // what the file means: each frame's ARKit weights through the shapes' FAP values, with the
+    // frame's own rotations
+    let expected: Vec<Vec<[f32; 3]>> = samples
+        .iter()
+        .map(|&k| {
+            let v = e.engine.effective_values(&frames[k], &mut vec![]);
+            let w = mapping.weights(&frames[k]);
+            let mut u = [0.0f32; fba::FAP_COUNT + 1];
+            for (s, col) in columns.iter().enumerate() {
+                for (x, c) in u.iter_mut().zip(col) {
+                    *x += w[s] * c;
+                }
+            }
+            for n in [23, 24, 25, 26, 48, 49, 50] {
+                u[n] = v[n];
+            }
+            let mut pos = vec![];
+            e.engine.deform_values(&u, &mut pos);
+            pos
+        })
+        .collect();
+    let r = blender_report(&e, &samples, &expected);
+    eprintln!("blender (ARKit names): {r}");
+    assert_eq!(r["unmatched"], 0, "every Blender vertex is a GLB vertex");
+    let keys: Vec<&str> = r["shape_keys"].as_array().unwrap().iter().map(|k| k.as_str().unwrap()).collect();
+    for column in animate::arkit::LIVE_LINK_SHAPES {
+        let name = animate::gltf::arkit_target_name(column);
+        assert!(keys.contains(&name.as_str()), "{name} among the shape keys {keys:?}");
+    }
+    for (s, err) in samples.iter().zip(r["max_error_m"].as_array().unwrap()) {
+        let err = err.as_f64().unwrap();
+        assert!(err < 2e-5, "frame {s}: evaluated vertices {:.3} mm from the file's", err * 1e3);
+    }
+    // the expression is there: the smile moves the face
+    let moved = expected[2]
+        .iter()
+        .zip(&e.model.mesh.positions)
+        .map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0f32, f32::max))
+        .fold(0.0f32, f32::max) as f64
+        * e.metres;
+    assert!(moved > 1e-3, "joy's smile moves a vertex {moved} m");
 }
 
 #[test]

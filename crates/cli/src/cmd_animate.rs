@@ -37,6 +37,11 @@ pub struct AnimateArgs {
     /// Also export a glTF 2.0 binary with one morph target per animated FAP.
     #[arg(long)]
     pub glb: Option<PathBuf>,
+    /// The morph targets of --glb: `fap`, one per sign of each animated FAP (`open_jaw+`);
+    /// `arkit`, the 52 ARKit blendshapes (`jawOpen`, ...) weighted as --arkit-csv gives them, for
+    /// ARKit rigs.
+    #[arg(long, value_enum, default_value = "fap", requires = "glb")]
+    pub glb_names: crate::cmd_run::GlbNamesChoice,
     /// Also write every frame as PNG into this folder.
     #[arg(long)]
     pub stills: Option<PathBuf>,
@@ -152,7 +157,17 @@ pub fn run(args: &AnimateArgs) -> anyhow::Result<()> {
         }
     }
     if let Some(p) = &args.glb {
-        let s = animate::gltf::export_glb(&model, &engine, &seq, p)?;
+        let mapping = match args.glb_names {
+            crate::cmd_run::GlbNamesChoice::Fap => None,
+            crate::cmd_run::GlbNamesChoice::Arkit => {
+                Some(animate::arkit::ArkitMapping::load(&data).map_err(user)?)
+            }
+        };
+        let names = match &mapping {
+            Some(m) => animate::gltf::MorphNames::Arkit(m),
+            None => animate::gltf::MorphNames::Fap,
+        };
+        let s = animate::gltf::export_glb_with(&model, &engine, &seq, names, p).map_err(output_error)?;
         summary["glb"] = serde_json::json!({"path": p, "bytes": s.bytes, "morph_targets": s.morph_names, "vertices": s.vertices});
     }
     if let Some(p) = &args.arkit_csv {

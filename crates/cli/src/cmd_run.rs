@@ -14,9 +14,9 @@
 //! 4. **render**: the source with its (smoothed) landmarks → `overlay.mp4`, and beside the animated
 //!    face, frame by frame → `side_by_side.mp4`.
 //!
-//! Frames without a face are marked in `track.json` (`"landmarks": null`), carry no FAP values in
-//! `anim.fap` (an MPEG-4 decoder holds the previous values), get a red border in `side_by_side.mp4` and
-//! are listed in `summary.json`; nothing is invented for them. Every file is written to a temporary
+//! Frames without a face are marked in `track.json` (`"landmarks": null`), get a red border in
+//! `side_by_side.mp4` and are listed in `summary.json`; there, and for an eye whose gaze was gated
+//! out, every animation output shows the neutral face and centred eyes (`pipeline::unmeasured`). Every file is written to a temporary
 //! name and renamed, so a failure part-way leaves the finished files and no half-written ones.
 
 use std::path::PathBuf;
@@ -71,6 +71,10 @@ pub struct RunArgs {
     /// Height in pixels of the rendered face (and of side_by_side.mp4).
     #[arg(long, default_value_t = 512)]
     pub size: u32,
+    /// The morph targets of anim.glb: `fap`, one per sign of each animated FAP (`open_jaw+`);
+    /// `arkit`, the 52 ARKit blendshapes (`jawOpen`, ...) weighted as in arkit.csv, for ARKit rigs.
+    #[arg(long, value_enum, default_value = "fap")]
+    pub glb_names: GlbNamesChoice,
     /// Skip the two videos (overlay.mp4, side_by_side.mp4): tracking and FAPs only.
     #[arg(long)]
     pub no_video: bool,
@@ -96,6 +100,24 @@ pub struct RunArgs {
     /// mouth opening, a blink and the brows peak (a relative path is in the output folder).
     #[arg(long, value_name = "PNG")]
     pub contact_sheet: Option<PathBuf>,
+}
+
+/// `--glb-names` of `run` and `animate`: how the GLB's morph targets are named.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum GlbNamesChoice {
+    /// One target per sign of each animated FAP, named by the FAP.
+    Fap,
+    /// The 52 ARKit blendshapes, named as ARKit rigs name them.
+    Arkit,
+}
+
+impl From<GlbNamesChoice> for pipeline::GlbNames {
+    fn from(c: GlbNamesChoice) -> Self {
+        match c {
+            GlbNamesChoice::Fap => pipeline::GlbNames::Fap,
+            GlbNamesChoice::Arkit => pipeline::GlbNames::Arkit,
+        }
+    }
 }
 
 /// `--landmarker` of `run`: the landmark models the pipeline can track with.
@@ -162,6 +184,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         outputs = outputs.without_videos();
     }
     outputs.contact_sheet = args.contact_sheet.clone();
+    outputs.glb_names = args.glb_names.into();
     let summary = pipeline.run(video, &outputs, &mut Bars::default()).map_err(perr)?;
     for w in &summary.warnings {
         eprintln!("warning: {w}");
@@ -288,6 +311,7 @@ pub fn run_demo(a: &DemoArgs) -> anyhow::Result<()> {
         no_smooth: false,
         size: 512,
         no_video: false,
+        glb_names: GlbNamesChoice::Fap,
         live: false,
         stdin: None,
         fps: 25.0,

@@ -74,9 +74,11 @@ pub struct PathReport {
     pub overall_relative: f64,
     /// The mean over groups of the correlation.
     pub overall_correlation: f64,
-    /// Eyeball FAPs 23–26 against the gaze the video shows: RMS error in degrees over the frames
-    /// that carry them, and how many frames did (the rendered scan has painted eyes, which never
-    /// turn, so the gaze it shows is 0; the performance's own gaze is not in the pixels).
+    /// Eyeball FAPs 23–26 of `anim.fap` against the gaze the video shows: RMS error in degrees over
+    /// the frames that carry them, and how many frames did (the rendered scan has painted eyes,
+    /// which never turn, so the gaze it shows is 0; the performance's own gaze is not in the
+    /// pixels). `anim.fap` sends a gated-out eye as centred ([`pipeline::unmeasured`]), so every
+    /// frame with a face counts.
     pub gaze_rms_deg: Option<f64>,
     pub gaze_frames: usize,
 }

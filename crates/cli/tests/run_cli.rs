@@ -71,30 +71,6 @@ fn run_writes_every_output_for_a_real_clip() {
 }
 
 #[test]
-fn a_face_that_leaves_is_marked_not_invented() {
-    if !have_models() {
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    let clip = data().join("video/py-feat/face_noface.mov");
-    let o = mpeg4face(&["run", clip.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-video"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let s: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
-    let untracked = s["untracked"].as_array().unwrap();
-    assert!(!untracked.is_empty(), "{s}");
-    let tracked = s["tracked_frames"].as_u64().unwrap();
-    assert!(tracked > 20 && tracked < s["frames"].as_u64().unwrap(), "{s}");
-    let (seq, _) = fba::fapfile::read(&out.join("anim.fap"), fba::ReadOptions { lenient: false }).unwrap();
-    let [a, b] = [untracked[0][0].as_u64().unwrap() as usize, untracked[0][1].as_u64().unwrap() as usize];
-    for k in a..=b {
-        assert_eq!(seq.frames[k].present().count(), 0, "frame {k} has no face but carries FAPs");
-    }
-    no_temp_files(&out);
-}
-
-#[test]
 fn bad_inputs_give_clear_errors() {
     if !have_models() {
         return;

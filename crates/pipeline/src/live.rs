@@ -217,13 +217,17 @@ impl LiveSession {
         &self.faps
     }
 
-    /// Write `track.json` and `anim.fap` of the frames so far into `dir` (created if missing).
+    /// Write `track.json` and `anim.fap` of the frames so far into `dir` (created if missing); the
+    /// `.fap` sends every FAP of the stream in every frame, 0 where nothing was measured
+    /// ([`crate::unmeasured`]).
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::Input(format!("{}: {e}", dir.display())))?;
         let json = serde_json::to_string(&self.track())
             .map_err(|e| Error::Internal(format!("serialising the track: {e}")))?;
         fba::write_atomic(&dir.join("track.json"), json.as_bytes())?;
-        fba::fapfile::write(&dir.join("anim.fap"), &self.faps, fba::fapfile::Dialect::Mpeg4)?;
+        let mut faps = self.faps.clone();
+        crate::unmeasured::neutral_where_unmeasured(&mut faps);
+        fba::fapfile::write(&dir.join("anim.fap"), &faps, fba::fapfile::Dialect::Mpeg4)?;
         Ok(())
     }
 }

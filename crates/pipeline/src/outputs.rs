@@ -16,6 +16,8 @@ pub struct Outputs {
     pub plot: bool,
     /// `anim.glb`: the FAPs on the face model as glTF morph targets.
     pub glb: bool,
+    /// How `anim.glb` names and lays out its morph targets.
+    pub glb_names: GlbNames,
     /// `arkit.csv`: ARKit-52 blendshape weights (Live Link Face layout).
     pub arkit_csv: bool,
     /// `overlay.mp4`: the source with its landmarks.
@@ -32,6 +34,17 @@ pub struct Outputs {
     pub contact_sheet: Option<PathBuf>,
 }
 
+/// The morph targets of `anim.glb` ([`animate::gltf::MorphNames`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GlbNames {
+    /// One target per sign of each animated FAP (`open_jaw+`).
+    #[default]
+    Fap,
+    /// The 52 ARKit blendshapes (`jawOpen`, `cheekSquintLeft`), weighted as in `arkit.csv`, so an
+    /// ARKit rig plays the file.
+    Arkit,
+}
+
 impl Outputs {
     /// Every file, in `dir`.
     pub fn all(dir: impl Into<PathBuf>) -> Outputs {
@@ -41,6 +54,7 @@ impl Outputs {
             fap: true,
             plot: true,
             glb: true,
+            glb_names: GlbNames::Fap,
             arkit_csv: true,
             overlay: true,
             side_by_side: true,

@@ -2,9 +2,9 @@
 //! §IV without) → export (`.fap`, glTF, ARKit CSV, FAP curves) → render (overlay and side-by-side
 //! videos), each stage timed for the summary.
 //!
-//! Frames without a face are marked in `track.json` (`"landmarks": null`), carry no FAP values in
-//! `anim.fap` (an MPEG-4 decoder holds the previous values), get a red border in `side_by_side.mp4`
-//! and are listed in the summary; nothing is invented for them.
+//! Frames without a face are marked in `track.json` (`"landmarks": null`), get a red border in
+//! `side_by_side.mp4` and are listed in the summary; there, and for an eye whose gaze was gated out,
+//! every animation output shows the neutral value of each FAP ([`crate::unmeasured`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -212,6 +212,7 @@ impl Pipeline {
             StageTime::new(t.elapsed().as_secs_f64(), track.frames.len()),
         );
         let mut faps = result.faps;
+        crate::unmeasured::neutral_where_unmeasured(&mut faps);
         faps.name = format!("mpeg4face run {name}");
         faps.fps = track.fps as f32;
         if outputs.fap {
@@ -232,7 +233,16 @@ impl Pipeline {
             let t = Instant::now();
             if outputs.glb {
                 let p = outputs.path("anim.glb");
-                animate::gltf::export_glb(&self.model, &self.engine, &faps, &p)?;
+                match outputs.glb_names {
+                    crate::GlbNames::Fap => {
+                        animate::gltf::export_glb(&self.model, &self.engine, &faps, &p)?;
+                    }
+                    crate::GlbNames::Arkit => {
+                        let mapping = animate::arkit::ArkitMapping::load(&self.data).map_err(input)?;
+                        let names = animate::gltf::MorphNames::Arkit(&mapping);
+                        animate::gltf::export_glb_with(&self.model, &self.engine, &faps, names, &p)?;
+                    }
+                }
                 written.push(p.display().to_string());
             }
             if outputs.arkit_csv {

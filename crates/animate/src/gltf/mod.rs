@@ -8,7 +8,10 @@ mod write;
 
 pub use container::glb_bytes;
 pub use read::read_glb_model;
-pub use write::{build, build_with_extras, export_glb, metres_per_unit, target_name, write_glb_model};
+pub use write::{
+    arkit_target_name, build, build_named, build_with_extras, export_glb, export_glb_with, metres_per_unit,
+    target_name, write_glb_model, MorphNames,
+};
 
 /// What the exporter wrote.
 #[derive(Debug, Clone, PartialEq)]
@@ -19,7 +22,8 @@ pub struct GltfSummary {
     pub triangles: usize,
     /// Name of each morph target, in target order ([`target_name`]).
     pub morph_names: Vec<String>,
-    /// FAP number of each morph target, in target order.
+    /// FAP number of each morph target, in target order (0 for an ARKit shape,
+    /// [`MorphNames::Arkit`]).
     pub morph_faps: Vec<u8>,
     /// Animation frames.
     pub frames: usize,

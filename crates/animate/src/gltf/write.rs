@@ -62,6 +62,42 @@ impl Bin {
     }
 }
 
+/// How the morph targets of an animation GLB are laid out and named.
+#[derive(Debug, Clone, Copy, Default)]
+pub enum MorphNames<'a> {
+    /// One target per sign of each animated FAP, named by the FAP ([`target_name`]).
+    #[default]
+    Fap,
+    /// The 52 ARKit blendshapes, named as ARKit rigs name them (`jawOpen`, `cheekSquintLeft`; the
+    /// Live Link column with a lower-case first letter), so that an ARKit rig plays the animation.
+    /// Shape s is the face model's FAP displacement for the FAP values that full weight of s means
+    /// on the ARKit mesh ([`crate::arkit::ArkitMapping::shape_faps`]); its weight in each frame is
+    /// the one `arkit.csv` gives ([`crate::arkit::ArkitMapping::weights`]). The eyeball rotations
+    /// follow as FAP-named targets, the head rotation as in [`MorphNames::Fap`].
+    Arkit(&'a crate::arkit::ArkitMapping),
+}
+
+/// The ARKit rig name of Live Link column `column` (`JawOpen` → `jawOpen`).
+pub fn arkit_target_name(column: &str) -> String {
+    let mut c = column.chars();
+    c.next().map(|f| f.to_ascii_lowercase().to_string() + c.as_str()).unwrap_or_default()
+}
+
+/// [`export_glb`] with the morph targets laid out as `names` says.
+pub fn export_glb_with(
+    model: &FaceModel,
+    engine: &FapEngine,
+    seq: &FapSequence,
+    names: MorphNames,
+    path: &Path,
+) -> Result<GltfSummary> {
+    let (json_text, bin, summary) = build_named(model, engine, seq, None, names)?;
+    let glb = glb_bytes(&json_text, &bin);
+    let n = glb.len();
+    fba::write_atomic(path, &glb)?;
+    Ok(GltfSummary { bytes: n, ..summary })
+}
+
 /// Write `seq` played on `model` as a GLB file at `path` (atomically).
 ///
 /// The neutral mesh becomes one primitive in metres ([`metres_per_unit`]), vertices split at
@@ -83,11 +119,18 @@ pub fn export_glb(
     seq: &FapSequence,
     path: &Path,
 ) -> Result<GltfSummary> {
-    let (json_text, bin, summary) = build(model, engine, seq)?;
-    let glb = glb_bytes(&json_text, &bin);
-    let n = glb.len();
-    fba::write_atomic(path, &glb)?;
-    Ok(GltfSummary { bytes: n, ..summary })
+    export_glb_with(model, engine, seq, MorphNames::Fap, path)
+}
+
+/// [`build_with_extras`] with the morph targets laid out as `names` says.
+pub fn build_named(
+    model: &FaceModel,
+    engine: &FapEngine,
+    seq: &FapSequence,
+    extras: Option<Value>,
+    names: MorphNames,
+) -> Result<(String, Vec<u8>, GltfSummary)> {
+    build_doc(model, engine, seq, extras, names)
 }
 
 /// Build the glTF JSON document and binary buffer.
@@ -107,6 +150,16 @@ pub fn build_with_extras(
     engine: &FapEngine,
     seq: &FapSequence,
     extras: Option<Value>,
+) -> Result<(String, Vec<u8>, GltfSummary)> {
+    build_doc(model, engine, seq, extras, MorphNames::Fap)
+}
+
+fn build_doc(
+    model: &FaceModel,
+    engine: &FapEngine,
+    seq: &FapSequence,
+    extras: Option<Value>,
+    names: MorphNames,
 ) -> Result<(String, Vec<u8>, GltfSummary)> {
     let mesh = &model.mesh;
     if seq.frames.is_empty() {
@@ -155,6 +208,8 @@ pub fn build_with_extras(
 
     // --- per-frame effective FAP values, and which FAPs are animated
     let mut values: Vec<[f32; FAP_COUNT + 1]> = Vec::with_capacity(seq.frames.len());
+    // per frame, the weights of the ARKit targets (none when the targets are FAPs)
+    let mut arkit_weights: Vec<Vec<f32>> = Vec::new();
     let mut held = fba::FapFrame::default();
     for f in &seq.frames {
         // a FAP not sent in a frame keeps its last value (the decoder's hold rule)
@@ -167,15 +222,44 @@ pub fn build_with_extras(
         held.expression = f.expression.or(held.expression);
         let mut w = vec![];
         values.push(engine.effective_values(&held, &mut w));
+        if let MorphNames::Arkit(mapping) = names {
+            arkit_weights.push(mapping.weights(&held));
+        }
     }
     let mut morph_faps = vec![];
+    let mut target_names: Vec<String> = vec![];
     // dense displacement at weight 1, in split-vertex order
     let mut fields: Vec<Vec<[f32; 3]>> = vec![];
     // signed FAP value at weight 1 of each target: + targets carry the positive half of a FAP,
     // − targets the negative half, so every weight stays in 0..1
     let mut scales: Vec<f32> = vec![];
     let au = engine.fapu.au;
+    if let MorphNames::Arkit(mapping) = names {
+        for (column, faps) in crate::arkit::LIVE_LINK_SHAPES.iter().zip(mapping.shape_faps()) {
+            let mut unit = vec![[0.0f32; 3]; mesh.positions.len()];
+            for (n, field) in engine.basis.iter().enumerate() {
+                let (Some(field), x) = (field, faps[n]) else { continue };
+                if x == 0.0 {
+                    continue;
+                }
+                for (i, d) in field.indices.iter().zip(&field.displacements) {
+                    let u = &mut unit[*i as usize];
+                    for c in 0..3 {
+                        u[c] += x * d[c];
+                    }
+                }
+            }
+            morph_faps.push(0);
+            scales.push(1.0);
+            target_names.push(arkit_target_name(column));
+            fields.push(src.iter().map(|&v| to_m(unit[v as usize])).collect());
+        }
+    }
+    let arkit_targets = target_names.len();
     for n in 3..=FAP_COUNT as u8 {
+        if arkit_targets > 0 && !matches!(n, 23..=26) {
+            continue;
+        }
         let max_pos = values.iter().map(|v| v[n as usize]).fold(0.0f32, f32::max);
         let max_neg = values.iter().map(|v| -v[n as usize]).fold(0.0f32, f32::max);
         if max_pos == 0.0 && max_neg == 0.0 {
@@ -204,6 +288,7 @@ pub fn build_with_extras(
             }
             morph_faps.push(n);
             scales.push(scale);
+            target_names.push(target_name(n, scale > 0.0));
             fields.push(src.iter().map(|&v| to_m(unit[v as usize].map(|c| c * scale))).collect());
         }
     }
@@ -244,9 +329,13 @@ pub fn build_with_extras(
     let mut channels = vec![];
     if !morph_faps.is_empty() {
         let mut w = Vec::with_capacity(times.len() * morph_faps.len());
-        for v in &values {
+        for (f, v) in values.iter().enumerate() {
             for (k, &n) in morph_faps.iter().enumerate() {
-                w.push((v[n as usize] / scales[k]).max(0.0));
+                w.push(if k < arkit_targets {
+                    arkit_weights[f][k]
+                } else {
+                    (v[n as usize] / scales[k]).max(0.0)
+                });
             }
         }
         let a_w = bin.floats(&w, "SCALAR", w.len(), false);
@@ -278,8 +367,6 @@ pub fn build_with_extras(
     }
     bin.align();
     let pivot = to_m(engine.head_pivot);
-    let target_names: Vec<String> =
-        morph_faps.iter().zip(&scales).map(|(&n, &k)| target_name(n, k > 0.0)).collect();
     let mut doc = json!({
         "asset": {"version": "2.0", "generator": "mpeg4face animate", "extras": {"metres_per_model_unit": metres}},
         "scene": 0,
@@ -291,7 +378,7 @@ pub fn build_with_extras(
         "meshes": [{
             "name": mesh.name,
             "primitives": [{"attributes": attributes, "indices": a_idx, "material": 0, "mode": 4}],
-            "extras": {"targetNames": &target_names, "fap_numbers": morph_faps, "fap_value_per_weight": scales}
+            "extras": {"targetNames": &target_names, "fap_numbers": morph_faps, "fap_value_per_weight": scales, "arkit_targets": arkit_targets}
         }],
         "materials": [material],
         "buffers": [{"byteLength": bin.data.len()}],
@@ -514,28 +601,7 @@ mod tests {
         for v in doc["bufferViews"].as_array().unwrap() {
             assert_eq!(v["byteOffset"].as_u64().unwrap() % 4, 0);
         }
-        // the Khronos validator, when installed (npm gltf-validator in .tools/node,
-        // `scripts/install-deps.sh`): no errors and no warnings
-        let node_path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../.tools/node/node_modules");
-        let probe = std::process::Command::new("node")
-            .args(["-e", "require('gltf-validator')"])
-            .env("NODE_PATH", node_path)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output();
-        if probe.is_ok_and(|o| o.status.success()) {
-            let js = format!(
-                "const v=require('gltf-validator');const fs=require('fs');v.validateBytes(new Uint8Array(fs.readFileSync('{}'))).then(r=>{{console.log(JSON.stringify(r.issues));process.exit(r.issues.numErrors+r.issues.numWarnings>0?1:0)}})",
-                p.display()
-            );
-            let out = std::process::Command::new("node")
-                .args(["-e", &js])
-                .env("NODE_PATH", node_path)
-                .current_dir(env!("CARGO_MANIFEST_DIR"))
-                .output()
-                .unwrap();
-            assert!(out.status.success(), "gltf-validator: {}", String::from_utf8_lossy(&out.stdout));
-            eprintln!("gltf-validator: {}", String::from_utf8_lossy(&out.stdout).trim());
-        }
+        khronos_validator(&p);
     }
 
     #[test]
@@ -580,5 +646,168 @@ mod tests {
         assert!(s.vertices >= 6393, "seams split: {}", s.vertices);
         assert_eq!(root.animations[0].channels.len(), 2);
         assert_eq!(s.morph_faps, vec![3]);
+    }
+
+    /// The Khronos validator, when installed (npm gltf-validator in .tools/node,
+    /// `scripts/install-deps.sh`): no errors and no warnings.
+    fn khronos_validator(p: &Path) {
+        let node_path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../.tools/node/node_modules");
+        let probe = std::process::Command::new("node")
+            .args(["-e", "require('gltf-validator')"])
+            .env("NODE_PATH", node_path)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output();
+        if probe.is_ok_and(|o| o.status.success()) {
+            let js = format!(
+                "const v=require('gltf-validator');const fs=require('fs');v.validateBytes(new Uint8Array(fs.readFileSync('{}'))).then(r=>{{console.log(JSON.stringify(r.issues));process.exit(r.issues.numErrors+r.issues.numWarnings>0?1:0)}})",
+                p.display()
+            );
+            let out = std::process::Command::new("node")
+                .args(["-e", &js])
+                .env("NODE_PATH", node_path)
+                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .output()
+                .unwrap();
+            assert!(out.status.success(), "gltf-validator: {}", String::from_utf8_lossy(&out.stdout));
+            eprintln!("gltf-validator: {}", String::from_utf8_lossy(&out.stdout).trim());
+        } else {
+            eprintln!("note: gltf-validator is not installed (scripts/install-deps.sh): not run");
+        }
+    }
+
+    /// The floats of accessor `acc` of a built document.
+    fn accessor_floats(doc: &Value, bin: &[u8], acc: usize) -> Vec<f32> {
+        let a = &doc["accessors"][acc];
+        let v = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+        let off = v["byteOffset"].as_u64().unwrap() as usize;
+        let len = v["byteLength"].as_u64().unwrap() as usize;
+        bin[off..off + len].chunks(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect()
+    }
+
+    #[test]
+    fn arkit_named_targets_carry_the_csv_weights_and_follow_the_faps() {
+        let m = FaceModel::canonical(&data()).unwrap();
+        let e = FapEngine::new(&m);
+        let (seq, _) =
+            fba::fapfile::read(&data().join("fap/xface/joy.fap"), fba::ReadOptions { lenient: true })
+                .unwrap();
+        let mapping = crate::arkit::ArkitMapping::load(&data()).unwrap();
+        let (text, bin, s) = build_named(&m, &e, &seq, None, MorphNames::Arkit(&mapping)).unwrap();
+        check_document(&text);
+        let doc: Value = serde_json::from_str(&text).unwrap();
+        let want: Vec<String> = crate::arkit::LIVE_LINK_SHAPES.iter().map(|c| arkit_target_name(c)).collect();
+        assert_eq!(&s.morph_names[..52], &want[..]);
+        assert!(want.contains(&"jawOpen".to_string()) && want.contains(&"cheekSquintLeft".to_string()));
+        assert!(s.morph_faps[52..].iter().all(|n| (23..=26).contains(n)), "{:?}", s.morph_names);
+        let nt = s.morph_names.len();
+        let weights = accessor_floats(
+            &doc,
+            &bin,
+            doc["animations"][0]["samplers"][0]["output"].as_u64().unwrap() as usize,
+        );
+        assert_eq!(weights.len(), nt * seq.frames.len());
+        assert!(weights.iter().all(|w| (0.0..=1.0).contains(w)), "weights outside 0..1");
+        // the weights are arkit.csv's
+        let csv = crate::arkit::live_link_csv(&mapping.rig, &mapping.model, &mapping.engine, &seq).unwrap();
+        let mut moving = 0;
+        for (k, row) in csv.lines().skip(1).enumerate() {
+            let cells: Vec<f32> = row.split(',').skip(2).take(52).map(|c| c.parse().unwrap()).collect();
+            for (t, c) in cells.iter().enumerate() {
+                let w = weights[k * nt + t];
+                assert!((w - c).abs() <= 6e-5, "frame {k} {}: GLB {w}, CSV {c}", want[t]);
+            }
+            moving += cells.iter().filter(|c| **c > 0.0).count();
+        }
+        assert!(moving > 0);
+        // at the joy peak the ARKit targets reproduce the FAP engine's face to within the fit
+        let k = 35usize;
+        let held = crate::player::held_frames(&seq);
+        let mut vals = e.effective_values(&held[k], &mut vec![]);
+        for n in [23, 24, 25, 26, 48, 49, 50] {
+            vals[n] = 0.0;
+        }
+        let mut truth = vec![];
+        e.deform_values(&vals, &mut truth);
+        let prim = &doc["meshes"][0]["primitives"][0];
+        let metres = doc["asset"]["extras"]["metres_per_model_unit"].as_f64().unwrap() as f32;
+        let mut pos = accessor_floats(&doc, &bin, prim["attributes"]["POSITION"].as_u64().unwrap() as usize);
+        for (t, target) in prim["targets"].as_array().unwrap().iter().enumerate().take(52) {
+            let d = accessor_floats(&doc, &bin, target["POSITION"].as_u64().unwrap() as usize);
+            let w = weights[k * nt + t];
+            pos.iter_mut().zip(&d).for_each(|(p, d)| *p += w * d);
+        }
+        let src: Vec<usize> = {
+            let idx = prim["indices"].as_u64().unwrap() as usize;
+            let a = &doc["accessors"][idx];
+            let v = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+            let off = v["byteOffset"].as_u64().unwrap() as usize;
+            let len = v["byteLength"].as_u64().unwrap() as usize;
+            let ix: Vec<u32> =
+                bin[off..off + len].chunks(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect();
+            let mut src = vec![0usize; pos.len() / 3];
+            for (corner, &i) in ix.iter().enumerate() {
+                src[i as usize] = m.mesh.triangles[corner / 3][corner % 3] as usize;
+            }
+            src
+        };
+        let (mut err, mut motion) = (0.0f64, 0.0f64);
+        for (i, &v) in src.iter().enumerate() {
+            if v >= m.skin_vertices {
+                continue;
+            }
+            for c in 0..3 {
+                let want = (truth[v][c] * metres) as f64;
+                let rest = (m.mesh.positions[v][c] * metres) as f64;
+                err += (pos[i * 3 + c] as f64 - want).powi(2);
+                motion += (want - rest).powi(2);
+            }
+        }
+        let rel = (err / motion).sqrt();
+        eprintln!("ARKit targets at the joy peak: RMS error / RMS motion = {rel:.3}");
+        let mesh_fit = {
+            // what the mapping keeps on the ARKit mesh itself, and the FAP values read back
+            let am = &mapping.model;
+            let mut v = mapping.engine.effective_values(&held[k], &mut vec![]);
+            for n in [23, 24, 25, 26, 48, 49, 50] {
+                v[n] = 0.0;
+            }
+            let mut p = vec![];
+            mapping.engine.deform_values(&v, &mut p);
+            let w = mapping.rig.frame_weights(am, &mapping.engine, &v);
+            let (mut e1, mut m1) = (0.0f64, 0.0f64);
+            for i in 0..am.skin_vertices {
+                for c in 0..3 {
+                    let d = (p[i][c] - am.mesh.positions[i][c]) as f64;
+                    let r: f64 = w.iter().zip(&mapping.rig.deltas).map(|(w, t)| (*w * t[i][c]) as f64).sum();
+                    e1 += (r - d).powi(2);
+                    m1 += d * d;
+                }
+            }
+            let cols = mapping.shape_faps();
+            let ws = mapping.weights(&held[k]);
+            let (mut e2, mut m2) = (0.0f64, 0.0f64);
+            for n in 3..=FAP_COUNT {
+                if e.basis[n].is_none() {
+                    continue;
+                }
+                let u: f32 = ws.iter().zip(&cols).map(|(w, c)| w * c[n]).sum();
+                e2 += ((u - v[n]) as f64).powi(2);
+                m2 += (v[n] as f64).powi(2);
+            }
+            eprintln!(
+                "  ARKit mesh fit: {:.3}; FAP values read back: {:.3}",
+                (e1 / m1).sqrt(),
+                (e2 / m2).sqrt()
+            );
+            (e1 / m1).sqrt()
+        };
+        // the weights carry the expression (a face that does not move scores 1) ...
+        assert!(mesh_fit < 0.9, "the ARKit fit loses the expression: {mesh_fit:.3}");
+        // ... and on our face the ARKit targets keep as much of it as the fit does on the ARKit mesh
+        assert!(rel < mesh_fit + 0.05, "ARKit targets {rel:.3}, the fit on the ARKit mesh {mesh_fit:.3}");
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("joy-arkit.glb");
+        export_glb_with(&m, &e, &seq, MorphNames::Arkit(&mapping), &p).unwrap();
+        khronos_validator(&p);
     }
 }

@@ -19,7 +19,8 @@
 //!   (FDP 3.1–3.3 and 3.2–3.4, which eyelid FAPs 19–22 move), projected, over the projected distance
 //!   of the outer eye corners (landmarks 36, 45): the units of the source's eye opening.
 //! - Frames whose source frame has no face (`"landmarks": null` in `track.json`) have `null`
-//!   landmarks and lids here: the avatar holds its last pose there, which is not a measurement.
+//!   landmarks and lids here: the avatar shows the neutral face there ([`crate::unmeasured`]),
+//!   which is not a measurement.
 
 pub mod landmarks;
 pub mod project;
