@@ -179,8 +179,18 @@ impl ArkitRig {
         let mut reserved_shapes = vec![];
         let mut reserved_faps = vec![];
         for (faps, shapes) in FAP_GROUPS {
-            let s: Vec<usize> = shapes.iter().filter_map(|n| self.shape(n)).collect();
-            reserved_shapes.extend(s.iter().copied());
+            let all: Vec<usize> = shapes.iter().filter_map(|n| self.shape(n)).collect();
+            reserved_shapes.extend(all.iter().copied());
+            // a shape of one direction only where its FAP goes that way
+            let s: Vec<usize> = all
+                .into_iter()
+                .filter(|&i| {
+                    SIGNED_SHAPES
+                        .iter()
+                        .find(|(name, _, _)| *name == self.names[i])
+                        .is_none_or(|&(_, n, sign)| v[n as usize] * sign > 0.0)
+                })
+                .collect();
             reserved_faps.extend(faps.iter().map(|&n| n as usize));
             if faps.iter().all(|&n| v[n as usize] == 0.0) {
                 continue;
@@ -295,11 +305,49 @@ impl ArkitMapping {
 
 /// FAPs whose motion only some ARKit shapes carry, and those shapes: cheek puff (FAPs 39–40) is
 /// `CheekPuff` and nothing else drives `CheekPuff`; cheek lift (FAPs 41–42) is `CheekSquint*`, the
-/// shapes ARKit names for the raised cheek. The shapes of a group are weighted by the group's FAP
+/// shapes ARKit names for the raised cheek; the eyelids (FAPs 19–22) are `EyeBlink*` when they close,
+/// `EyeWide*` when the upper lid rises and `EyeSquint*` when the lower lid rises; the lip corners
+/// (FAPs 12–13, 59–60) are `MouthSmile*` raised and `MouthFrown*` lowered; the eye-look shapes have
+/// no translational FAP and stay 0 (gaze is in the eye angle columns). The shapes of a group are weighted by the group's FAP
 /// values, not by the fit of the whole face, so that a local FAP is not lost against a shape that
-/// moves the whole cheek.
-pub const FAP_GROUPS: [(&[u8], &[&str]); 2] =
-    [(&[39, 40], &["CheekPuff"]), (&[41, 42], &["CheekSquintLeft", "CheekSquintRight"])];
+/// moves the whole cheek or lent to a shape of another meaning.
+pub const FAP_GROUPS: [(&[u8], &[&str]); 5] = [
+    (&[39, 40], &["CheekPuff"]),
+    (&[41, 42], &["CheekSquintLeft", "CheekSquintRight"]),
+    (
+        &[19, 20, 21, 22],
+        &["EyeBlinkLeft", "EyeBlinkRight", "EyeWideLeft", "EyeWideRight", "EyeSquintLeft", "EyeSquintRight"],
+    ),
+    (&[12, 13, 59, 60], &["MouthSmileLeft", "MouthSmileRight", "MouthFrownLeft", "MouthFrownRight"]),
+    // gaze: no translational FAP
+    (
+        &[],
+        &[
+            "EyeLookDownLeft",
+            "EyeLookInLeft",
+            "EyeLookOutLeft",
+            "EyeLookUpLeft",
+            "EyeLookDownRight",
+            "EyeLookInRight",
+            "EyeLookOutRight",
+            "EyeLookUpRight",
+        ],
+    ),
+];
+
+/// Shapes of one direction of a FAP: (shape, FAP, sign); the shape takes part in its group's fit only
+/// in frames where the FAP's value has that sign, so that opposite shapes (a blink and wide-open
+/// eyes) never mix to fit one lid.
+pub const SIGNED_SHAPES: [(&str, u8, f32); 8] = [
+    ("EyeBlinkLeft", 19, 1.0),
+    ("EyeBlinkRight", 20, 1.0),
+    ("EyeWideLeft", 19, -1.0),
+    ("EyeWideRight", 20, -1.0),
+    ("MouthSmileLeft", 12, 1.0),
+    ("MouthSmileRight", 13, 1.0),
+    ("MouthFrownLeft", 12, -1.0),
+    ("MouthFrownRight", 13, -1.0),
+];
 
 /// The Live Link Face CSV header: `Timecode`, `BlendShapeCount`, the 52 shapes, then the head and
 /// eye rotations, 61 values in all.
@@ -603,5 +651,52 @@ mod tests {
             w[col("MouthSmileLeft")],
             w[col("MouthSmileRight")]
         );
+    }
+
+    #[test]
+    fn raised_lids_are_eye_wide_and_closed_lids_a_blink_never_a_look() {
+        let mapping = ArkitMapping::load(&data()).unwrap();
+        let col = |name: &str| LIVE_LINK_SHAPES.iter().position(|n| *n == name).unwrap();
+        let looks = ["EyeLookUpLeft", "EyeLookUpRight", "EyeLookDownLeft", "EyeLookDownRight"];
+        let mut wide = fba::FapFrame::default();
+        wide.set(19, -200.0);
+        wide.set(20, -200.0);
+        let w = mapping.weights(&wide);
+        eprintln!(
+            "upper lids -200 IRISD: EyeWide {:.3} {:.3}",
+            w[col("EyeWideLeft")],
+            w[col("EyeWideRight")]
+        );
+        assert!(w[col("EyeWideLeft")] > 0.05 && w[col("EyeWideRight")] > 0.05, "{w:?}");
+        assert!(looks.iter().all(|n| w[col(n)] == 0.0), "{w:?}");
+        let mut closed = fba::FapFrame::default();
+        closed.set(19, 900.0);
+        closed.set(20, 900.0);
+        let w = mapping.weights(&closed);
+        eprintln!(
+            "upper lids 900 IRISD: EyeBlink {:.3} {:.3}",
+            w[col("EyeBlinkLeft")],
+            w[col("EyeBlinkRight")]
+        );
+        assert!(w[col("EyeBlinkLeft")] > 0.5 && w[col("EyeBlinkRight")] > 0.5, "{w:?}");
+        assert_eq!(w[col("EyeWideLeft")] + w[col("EyeWideRight")], 0.0);
+        assert!(looks.iter().all(|n| w[col(n)] == 0.0), "{w:?}");
+    }
+
+    #[test]
+    fn lowered_corners_frown_and_raised_corners_smile() {
+        let mapping = ArkitMapping::load(&data()).unwrap();
+        let col = |name: &str| LIVE_LINK_SHAPES.iter().position(|n| *n == name).unwrap();
+        for (value, on, off) in [(-150.0, "Frown", "Smile"), (150.0, "Smile", "Frown")] {
+            let mut f = fba::FapFrame::default();
+            for n in [12, 13, 59, 60] {
+                f.set(n, value);
+            }
+            let w = mapping.weights(&f);
+            let (l, r) = (format!("Mouth{on}Left"), format!("Mouth{on}Right"));
+            eprintln!("corners {value} MNS: {l} {:.3}, {r} {:.3}", w[col(&l)], w[col(&r)]);
+            assert!(w[col(&l)] > 0.05 && w[col(&r)] > 0.05, "corners {value}: {w:?}");
+            assert_eq!(w[col(&format!("Mouth{off}Left"))] + w[col(&format!("Mouth{off}Right"))], 0.0);
+        }
     }
 }

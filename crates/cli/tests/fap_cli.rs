@@ -233,3 +233,39 @@ fn an_output_under_a_file_is_named_as_such() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("afile is a file, not a folder"), "{}", stderr(&o));
 }
+
+#[test]
+fn animate_writes_a_glb_with_arkit_named_targets_on_request() {
+    let dir = tempfile::tempdir().unwrap();
+    let joy = xface("joy.fap");
+    let glb = dir.path().join("joy.glb");
+    let data = xface("../..");
+    let data = data.to_str().unwrap();
+    let o = run(&[
+        "animate",
+        joy.to_str().unwrap(),
+        "--data",
+        data,
+        "--glb",
+        glb.to_str().unwrap(),
+        "--glb-names",
+        "arkit",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let names: Vec<&str> =
+        v["glb"]["morph_targets"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+    assert!(names.len() >= 52, "{names:?}");
+    assert_eq!((names[0], names[17], names[51]), ("eyeBlinkLeft", "jawOpen", "tongueOut"));
+    assert!(names[52..].iter().all(|n| n.contains("eyeball")), "{names:?}");
+    let bytes = std::fs::read(&glb).unwrap();
+    assert_eq!(&bytes[..4], b"glTF");
+    // FAP names by default; --glb-names needs --glb
+    let o =
+        run(&["animate", joy.to_str().unwrap(), "--data", data, "--glb", glb.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["glb"]["morph_targets"].as_array().unwrap().iter().any(|n| n == "open_jaw+"), "{v}");
+    let o = run(&["animate", joy.to_str().unwrap(), "--peak-still", "p.png", "--glb-names", "arkit"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+}
