@@ -13,6 +13,7 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 
 # name | test file | test function | rough duration on the shared 2-core machine at load 8-11
+# [| package selection, default -p track]
 MEASUREMENTS=(
   "smoother_jitter_table|tracker|smoother_jitter_table|15 min"
   "iris_jitter_on_real_clips|tracker|iris_jitter_on_real_clips|1 min"
@@ -28,12 +29,13 @@ MEASUREMENTS=(
   "iris_stability|lib|iris::tests::measure_stability|2 min"
   "c2f|lib|c2f::tests::measure|2 min"
   "asm_search|lib|asm::tests::sweep_search|a few min"
+  "self_model|self_model|measure_self_model_against_two_photos|2 min|--workspace"
 )
 
 if [[ "${1:-}" == "--list" ]]; then
   printf '%-28s %-10s %-36s %s\n' NAME FILE TEST DURATION
   for m in "${MEASUREMENTS[@]}"; do
-    IFS='|' read -r name file test dur <<<"$m"
+    IFS='|' read -r name file test dur _ <<<"$m"
     printf '%-28s %-10s %-36s %s\n' "$name" "$file" "$test" "$dur"
   done
   exit 0
@@ -62,11 +64,12 @@ mkdir -p "$logs"
 failed=()
 summary=()
 for m in "${selected[@]}"; do
-  IFS='|' read -r name file test dur <<<"$m"
+  IFS='|' read -r name file test dur pkg <<<"$m"
+  read -r -a packages <<<"${pkg:--p track}"
   if [[ "$file" == lib ]]; then target=(--lib); else target=(--test "$file"); fi
-  echo "== $name: cargo test -p track --release ${target[*]} -- --ignored --exact $test --nocapture (about $dur)"
+  echo "== $name: cargo test ${packages[*]} --release ${target[*]} -- --ignored --exact $test --nocapture (about $dur)"
   start=$(date +%s)
-  cargo test -q -p track --release "${target[@]}" -- --ignored --exact "$test" --nocapture >"$logs/$name.log" 2>&1
+  cargo test -q "${packages[@]}" --release "${target[@]}" -- --ignored --exact "$test" --nocapture >"$logs/$name.log" 2>&1
   rc=$?
   secs=$(( $(date +%s) - start ))
   if [[ $rc -eq 0 ]]; then verdict=passed; else verdict=FAILED; failed+=("$name"); fi

@@ -46,7 +46,10 @@ pub struct RunArgs {
     /// The learned mapper to use without a camera (default: the one built into mpeg4face).
     #[arg(long, conflicts_with = "camera")]
     pub mapper: Option<PathBuf>,
-    /// Face model for anim.glb and side_by_side.mp4: canonical, candide, james, arkit, or a file.
+    /// Face model for anim.glb and side_by_side.mp4: canonical, candide, james, arkit, a file, or
+    /// self — the filmed person's own face, built from the clip (its frontal frame, and frames where
+    /// the head turns) and written as self.glb; the canonical face, with a warning, when the clip has
+    /// no frontal frame with the mouth closed and the eyes open.
     #[arg(long, default_value = "canonical")]
     pub model: String,
     /// The neutral frame (0-based); default: chosen automatically and reported.

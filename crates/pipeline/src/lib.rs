@@ -13,6 +13,8 @@
 //!   its lid apertures; [`mod@transfer`]: how the source's expressions reached it (correlation and
 //!   amplitude per measure in a face-aligned frame, blinks as events); [`contact_sheet`]: source |
 //!   avatar where each expression peaks, in one picture.
+//! - [`mod@self_model`]: the filmed person as the avatar (`model = "self"`): the generic face fitted
+//!   to the 3-D landmarks the clip's head motion gives and textured from its frames.
 //! - [`track_all`], [`read_track`], [`data_dir`], [`load_model`], [`plot`]: the parts, for front
 //!   ends that need one of them.
 //!
@@ -61,6 +63,7 @@ mod outputs;
 pub mod plot;
 mod progress;
 mod run;
+pub mod self_model;
 mod summary;
 mod track_file;
 mod tracking;
@@ -76,7 +79,7 @@ pub use fap_path::{load_mapper, FapPath, FapSource, TrackFaps};
 pub use live::{LiveFrame, LiveSession};
 pub use outputs::Outputs;
 pub use progress::{NoProgress, Notice, Progress, Stage};
-pub use run::{Pipeline, PipelineConfig};
+pub use run::{Pipeline, PipelineConfig, SELF_MODEL};
 pub use summary::{StageTime, Summary};
 pub use track_file::read_track;
 pub use tracking::{new_tracker, track_all, untracked_runs};

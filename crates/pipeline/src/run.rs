@@ -28,8 +28,9 @@ use crate::videos::{render_videos, VideoJob};
 pub struct PipelineConfig {
     /// Where the FAPs come from: a calibrated camera or the learned mapper.
     pub fap_source: FapSource,
-    /// Face model for `anim.glb` and the side-by-side video: canonical, candide, james, arkit, or
-    /// a file.
+    /// Face model for `anim.glb` and the side-by-side video: canonical, candide, james, arkit, a
+    /// file, or `self` — the filmed person, built from the clip ([`mod@crate::self_model`], written
+    /// as `self.glb`; the canonical face when the clip has no usable frontal frame).
     pub model: String,
     /// The neutral frame (0-based); `None` chooses it.
     pub neutral: Option<usize>,
@@ -93,7 +94,11 @@ pub struct Pipeline {
     data: PathBuf,
     model: animate::FaceModel,
     engine: animate::FapEngine,
+    self_model: bool,
 }
+
+/// The `model` name that builds the filmed person's own face from the clip.
+pub const SELF_MODEL: &str = "self";
 
 impl Pipeline {
     /// Load everything that can fail on a bad configuration before any long work: the camera or
@@ -107,8 +112,9 @@ impl Pipeline {
         }
         let path = FapPath::load(&config.fap_source)?;
         let data = data_dir(config.data.as_deref());
-        let (model, engine) = load_model(&config.model, &data)?;
-        Ok(Pipeline { config, path, data, model, engine })
+        let self_model = config.model == SELF_MODEL;
+        let (model, engine) = load_model(if self_model { "canonical" } else { &config.model }, &data)?;
+        Ok(Pipeline { config, path, data, model, engine, self_model })
     }
 
     /// The configuration.
@@ -126,7 +132,7 @@ impl Pipeline {
         &self.data
     }
 
-    /// The face model.
+    /// The face model (with `model = "self"`, the generic face the filmed person's is fitted from).
     pub fn model(&self) -> &animate::FaceModel {
         &self.model
     }
@@ -219,6 +225,48 @@ impl Pipeline {
             fba::fapfile::write(&p, &faps, fba::fapfile::Dialect::Mpeg4)?;
             written.push(p.display().to_string());
         }
+        // the filmed person's own face
+        let mut self_report = None;
+        let own;
+        let (model, engine) = if self.self_model {
+            let t = Instant::now();
+            let mut again = self.open(video)?;
+            let built = crate::self_model::self_model_from_clip(
+                &self.model,
+                &track,
+                &mut again,
+                Some(result.neutral_frame),
+                &crate::self_model::SelfOptions::default(),
+            );
+            stages.insert(
+                "self_model".to_string(),
+                StageTime::new(t.elapsed().as_secs_f64(), track.frames.len()),
+            );
+            match built {
+                Ok((m, report)) => {
+                    let p = outputs.path("self.glb");
+                    animate::gltf::write_glb_model(&m, &p)?;
+                    written.push(p.display().to_string());
+                    progress.notice(&crate::Notice::Note(format!("self-model: {}", report.method)));
+                    self_report = Some(report);
+                    let e = animate::FapEngine::new(&m);
+                    own = (m, e);
+                    (&own.0, &own.1)
+                }
+                Err(e) if e.is_input() => {
+                    let w = format!(
+                        "no self-model: {e}; the face is the default model ({})",
+                        self.model.mesh.name
+                    );
+                    progress.notice(&crate::Notice::Warning(w.clone()));
+                    warnings.push(w);
+                    (&self.model, &self.engine)
+                }
+                Err(e) => return Err(e),
+            }
+        } else {
+            (&self.model, &self.engine)
+        };
         let animated = faps.animated();
         if outputs.plot && !animated.is_empty() {
             let p = outputs.path("faps.png");
@@ -232,12 +280,12 @@ impl Pipeline {
             let t = Instant::now();
             if outputs.glb {
                 let p = outputs.path("anim.glb");
-                animate::gltf::export_glb(&self.model, &self.engine, &faps, &p)?;
+                animate::gltf::export_glb(model, engine, &faps, &p)?;
                 written.push(p.display().to_string());
             }
             if outputs.arkit_csv {
                 let p = outputs.path("arkit.csv");
-                match arkit_csv(&self.data, &self.model, &self.engine, &faps, &p) {
+                match arkit_csv(&self.data, model, engine, &faps, &p) {
                     Ok(()) => written.push(p.display().to_string()),
                     Err(e) => warnings.push(format!("arkit.csv not written: {e}")),
                 }
@@ -252,8 +300,8 @@ impl Pipeline {
         // avatar.json and the transfer score
         let avatar = if outputs.avatar {
             let t = Instant::now();
-            let a = crate::avatar::landmark_binding(&self.model, &self.data).and_then(|b| {
-                crate::avatar::avatar_track(&self.model, &self.engine, &faps, &track, &b, self.config.size)
+            let a = crate::avatar::landmark_binding(model, &self.data).and_then(|b| {
+                crate::avatar::avatar_track(model, engine, &faps, &track, &b, self.config.size)
             });
             stages
                 .insert("avatar".to_string(), StageTime::new(t.elapsed().as_secs_f64(), track.frames.len()));
@@ -287,8 +335,8 @@ impl Pipeline {
                 avatar: a,
                 report: tr,
                 faps: &faps,
-                model: &self.model,
-                engine: &self.engine,
+                model,
+                engine,
                 size: self.config.size,
             };
             crate::contact_sheet::write_contact_sheet(&mut again, &job, &p)?;
@@ -302,8 +350,8 @@ impl Pipeline {
             let job = VideoJob {
                 track: &track,
                 faps: &faps,
-                model: &self.model,
-                engine: &self.engine,
+                model,
+                engine,
                 size: self.config.size,
                 overlay: outputs.overlay.then_some(overlay.as_path()),
                 side_by_side: outputs.side_by_side.then_some(sbs.as_path()),
@@ -331,11 +379,12 @@ impl Pipeline {
             fap_path: self.path.describe(),
             decoder: result.decoder,
             neutral_frame: result.neutral_frame,
-            model: self.model.mesh.name.clone(),
+            model: model.mesh.name.clone(),
             stages,
             outputs: written,
             warnings,
             transfer,
+            self_model: self_report,
         };
         if outputs.summary {
             let text = serde_json::to_string_pretty(&summary)

@@ -60,4 +60,9 @@ pub struct Summary {
     /// was made.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub transfer: Option<crate::transfer::TransferReport>,
+    /// How the filmed person's own face was made, with `model = "self"`
+    /// ([`mod@crate::self_model`]); absent otherwise (and when the clip could not give one: the
+    /// warnings say why).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub self_model: Option<crate::self_model::SelfReport>,
 }

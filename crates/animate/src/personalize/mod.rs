@@ -4,14 +4,18 @@
 //! profile, [`profile`]) and locally (radial basis warps, [`rbf`]), and textured from both photos
 //! ([`texture`]); [`personalize`] lists the steps. [`eval`] scores the whole pipeline against the
 //! textured menpo3d scan rendered by known cameras; the result is written and read as a GLB model
-//! file ([`glb`]).
+//! file ([`glb`]). The same fit from 3-D feature points and any number of video frames (§VII) is
+//! [`from_views`] (the frames' cameras: [`view`]), textured by [`view_atlas`].
 
 pub mod eval;
+pub mod from_views;
 pub mod glb;
 pub mod profile;
 mod raster;
 pub mod rbf;
 pub mod texture;
+pub mod view;
+pub mod view_atlas;
 
 pub mod camera;
 mod points;
@@ -516,7 +520,9 @@ pub fn side_profile(side: &RgbImage, side_points: Option<&SidePoints>, threshold
 /// The generic model's skin (vertices from its source file, triangles among them), its binding,
 /// whether its eyes were synthetic (then they are rebuilt on the personal face), and modelled eyes to
 /// keep (Candide-3's own eye vertices).
-fn skin_of(m: &FaceModel) -> (FaceMesh, crate::binding::FdpBinding, bool, Option<Vec<crate::mesh::Eyeball>>) {
+pub(crate) fn skin_of(
+    m: &FaceModel,
+) -> (FaceMesh, crate::binding::FdpBinding, bool, Option<Vec<crate::mesh::Eyeball>>) {
     let n = m.skin_vertices as u32;
     let mut mesh = m.mesh.clone();
     if let Some(uvt) = &mut mesh.uv_triangles {

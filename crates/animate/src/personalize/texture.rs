@@ -36,7 +36,7 @@ pub fn front_weight(cos_front: f32, cos_side: f32) -> f32 {
     }
 }
 
-struct DepthBuffer {
+pub(crate) struct DepthBuffer {
     w: usize,
     h: usize,
     /// photo pixels per buffer pixel
@@ -45,14 +45,14 @@ struct DepthBuffer {
 }
 
 impl DepthBuffer {
-    fn new(img: &RgbImage) -> DepthBuffer {
+    pub(crate) fn new(img: &RgbImage) -> DepthBuffer {
         let k = (img.width().max(img.height()) as f32 / 1024.0).max(1.0);
         let w = (img.width() as f32 / k).ceil() as usize;
         let h = (img.height() as f32 / k).ceil() as usize;
         DepthBuffer { w, h, k, depth: vec![f32::NEG_INFINITY; w * h] }
     }
     /// Rasterise triangles given per-vertex (photo u, photo v, depth; larger depth = nearer).
-    fn fill(&mut self, proj: &[[f32; 3]], triangles: &[[u32; 3]]) {
+    pub(crate) fn fill(&mut self, proj: &[[f32; 3]], triangles: &[[u32; 3]]) {
         let (w, h, k) = (self.w, self.h, self.k);
         for t in triangles {
             let [a, b, c] = t.map(|i| proj[i as usize]);
@@ -71,7 +71,7 @@ impl DepthBuffer {
     /// drawn in the 3×3 neighbourhood by more than `eps`. The farthest, not the nearest: on a steep
     /// slope (the sides of the nose) neighbouring pixels are much nearer than the point itself, and
     /// testing against them marks every other texel occluded (a stipple of the other photo).
-    fn sees(&self, u: f32, v: f32, z: f32, eps: f32) -> bool {
+    pub(crate) fn sees(&self, u: f32, v: f32, z: f32, eps: f32) -> bool {
         let (x, y) = ((u / self.k).round(), (v / self.k).round());
         if x < 0.0 || y < 0.0 || x as usize >= self.w || y as usize >= self.h {
             return false;
@@ -90,7 +90,7 @@ impl DepthBuffer {
     }
 }
 
-fn sample(img: &RgbImage, u: f32, v: f32) -> Option<[f32; 3]> {
+pub(crate) fn sample(img: &RgbImage, u: f32, v: f32) -> Option<[f32; 3]> {
     let (w, h) = (img.width() as f32, img.height() as f32);
     if !(u >= 0.0 && v >= 0.0 && u <= w - 1.0 && v <= h - 1.0) {
         return None;
@@ -227,7 +227,7 @@ pub fn build_atlas(
     Texture { width: size as u32, height: size as u32, rgb }
 }
 
-fn dilate(acc: &mut [[f32; 3]], filled: &mut [bool], size: usize, passes: usize) {
+pub(crate) fn dilate(acc: &mut [[f32; 3]], filled: &mut [bool], size: usize, passes: usize) {
     for _ in 0..passes {
         let prev = filled.to_vec();
         let src = acc.to_vec();

@@ -92,7 +92,7 @@ fn generic(name: &str, model: &FaceModel, data: &Path) -> Result<(Vec<BoundPoint
 /// read them from).
 pub fn landmark_binding(model: &FaceModel, data: &Path) -> Result<LandmarkBinding> {
     let name = model.mesh.name.as_str();
-    let base = name.strip_prefix("personal-").unwrap_or(name);
+    let base = name.strip_prefix("personal-").or_else(|| name.strip_prefix("self-")).unwrap_or(name);
     let (points, source) = generic(base, model, data)?;
     if points.len() != 68 {
         return Err(missing(model, &format!("{source} holds {} points, not 68", points.len())));
