@@ -150,3 +150,47 @@ fn measure_self_model_against_two_photos() {
     figure("self-model re-render MAE at ±45°", worst, "< 30", worst < 30.0);
     assert!(ok_rms && ok_depth && worst < 30.0);
 }
+
+/// `run --model self` as a library call on a folder of frames: a turning head gives `self.glb`
+/// (readable as a model) and animates it; a head that never faces the camera gives the default face
+/// and a warning that says why.
+#[test]
+fn run_with_the_self_model_writes_it_or_falls_back_by_name() {
+    if !have_dlib() {
+        return;
+    }
+    let run = |yaws: &[f32]| {
+        let (_, frames) = turning_clip(384, yaws);
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("frames");
+        std::fs::create_dir(&input).unwrap();
+        for (i, f) in frames.iter().enumerate() {
+            f.save(input.join(format!("f{i}.png"))).unwrap();
+        }
+        let config = pipeline::PipelineConfig {
+            model: pipeline::SELF_MODEL.into(),
+            irises: false,
+            size: 256,
+            data: Some(data()),
+            ..Default::default()
+        };
+        let out = dir.path().join("out");
+        let p = pipeline::Pipeline::new(config).unwrap();
+        let s =
+            p.run(&input, &pipeline::Outputs::all(&out).without_videos(), &mut pipeline::NoProgress).unwrap();
+        let glb = out.join("self.glb");
+        let model = glb.exists().then(|| animate::gltf::read_glb_model(&glb).unwrap());
+        (s, model, dir)
+    };
+    let (s, model, _dir) = run(&[0.0, -28.0, 28.0]);
+    let report = s.self_model.as_ref().expect("a self-model");
+    assert_eq!(report.turned.len(), 2, "{report:?}");
+    assert_eq!(s.model, "self-mediapipe-canonical");
+    let model = model.expect("self.glb");
+    assert!(model.mesh.texture.is_some() && model.binding.points.len() > 40);
+    let (s, model, _dir) = run(&[35.0, 38.0, 40.0]);
+    assert!(s.self_model.is_none() && model.is_none());
+    assert_eq!(s.model, "mediapipe-canonical");
+    let w = s.warnings.join("\n");
+    assert!(w.contains("no self-model") && w.contains("no frame shows the face frontal"), "{w}");
+}

@@ -123,7 +123,8 @@ fn eyes_open(lm: &[[f32; 2]]) -> f64 {
 /// Choose the frames of a self-model from a track's landmarks (`None`: no face), filmed at
 /// `width` × `height`: a frontal frame (|yaw| ≤ 12°, |pitch| ≤ 20°) with the mouth closed and the
 /// eyes open — `neutral` when it qualifies, else the most frontal such frame — and up to
-/// `per_side` frames turned 12°–45° to each side with the mouth closed, spread in yaw. An error
+/// `per_side` frames turned 12°–45° to each side (the nearest to 30° first, a closed mouth
+/// preferred), at least 8° apart in yaw. An error
 /// naming what is missing when no frame qualifies as frontal.
 pub fn plan_self_model(
     frames: &[Option<Vec<[f32; 2]>>],
@@ -197,12 +198,15 @@ pub fn plan_self_model(
                 let (y, p) = angles[i]?;
                 let rel = side * (y - yaw0);
                 let ok = (MIN_TURN_DEG..=MAX_TURN_DEG).contains(&rel)
-                    && (p - angles[frontal].map_or(0.0, |a| a.1)).abs() <= FRONTAL_PITCH_DEG
-                    && mouth_open(lm(i)) <= CLOSED_MOUTH;
+                    && (p - angles[frontal].map_or(0.0, |a| a.1)).abs() <= FRONTAL_PITCH_DEG;
                 ok.then_some((i, rel))
             })
             .collect();
-        c.sort_by(|a, b| (a.1 - 30.0).abs().total_cmp(&(b.1 - 30.0).abs()));
+        // the nearest to 30°, a closed mouth counting as 10° nearer (its lips triangulate too)
+        let cost = |&(i, rel): &(usize, f64)| {
+            (rel - 30.0).abs() - if mouth_open(lm(i)) <= CLOSED_MOUTH { 10.0 } else { 0.0 }
+        };
+        c.sort_by(|a, b| cost(a).total_cmp(&cost(b)));
         let mut chosen: Vec<(usize, f64)> = vec![];
         for (i, rel) in c {
             if chosen.len() >= per_side {
@@ -239,6 +243,8 @@ pub fn subject_points(
     let mut shape: Vec<Vector3<f64>> =
         lifted.iter().zip(&model.points).map(|(l, m)| l.map_or(*m, |y| to_face(&poses[0], y))).collect();
     let mut measured = vec![false; 68];
+    let closed: Vec<bool> =
+        ids.iter().map(|&i| mouth_open(frames[i].as_deref().unwrap_or(&[])) <= CLOSED_MOUTH).collect();
     let rays = |pose: &HeadPose, p: &Option<Vector2<f64>>| -> Option<(Vector3<f64>, Vector3<f64>)> {
         let n = cam.normalise((*p)?)?;
         let d = pose.rotation.inverse() * Vector3::new(n.x, n.y, 1.0).normalize();
@@ -259,8 +265,14 @@ pub fn subject_points(
             // the brows, nose, eyes and mouth are surface points every view sees; the contour
             // (0–16) is a silhouette that slides over the face as it turns
             for (i, point) in shape.iter_mut().enumerate().skip(17) {
-                let r: Vec<(Vector3<f64>, Vector3<f64>)> =
-                    poses.iter().zip(&lm).filter_map(|(p, l)| rays(p, &l[i])).collect();
+                // the lips only from frames whose mouth is closed, as the frontal frame's is
+                let r: Vec<(Vector3<f64>, Vector3<f64>)> = poses
+                    .iter()
+                    .zip(&lm)
+                    .zip(&closed)
+                    .filter(|(_, c)| i < 48 || **c)
+                    .filter_map(|((p, l), _)| rays(p, &l[i]))
+                    .collect();
                 let spread = r.iter().skip(1).map(|(_, d)| d.angle(&r[0].1)).fold(0.0f64, f64::max);
                 if r.len() < 2 || spread.to_degrees() < 0.5 * MIN_TURN_DEG {
                     continue;
@@ -349,7 +361,7 @@ pub fn build_self_model(
         )
     } else {
         format!(
-            "little head motion (no frame turned {MIN_TURN_DEG}°–{MAX_TURN_DEG}° with the mouth closed): \
+            "little head motion (no frame turned {MIN_TURN_DEG}°–{MAX_TURN_DEG}°): \
              shape x, y from frontal frame {}, depth of the generic face; texture from the frontal frame \
              only, the sides grown from its edge",
             plan.frontal
