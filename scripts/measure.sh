@@ -28,12 +28,13 @@ MEASUREMENTS=(
   "iris_stability|lib|iris::tests::measure_stability|2 min"
   "c2f|lib|c2f::tests::measure|2 min"
   "asm_search|lib|asm::tests::sweep_search|a few min"
+  "self_model|self_model|measure_self_model_against_two_photos|2 min"
 )
 
 if [[ "${1:-}" == "--list" ]]; then
   printf '%-28s %-10s %-36s %s\n' NAME FILE TEST DURATION
   for m in "${MEASUREMENTS[@]}"; do
-    IFS='|' read -r name file test dur <<<"$m"
+    IFS='|' read -r name file test dur _ <<<"$m"
     printf '%-28s %-10s %-36s %s\n' "$name" "$file" "$test" "$dur"
   done
   exit 0
