@@ -5,8 +5,10 @@
 #   libdlib-dev       dlib headers: the HOG face detector's trained filters are read from them
 #   opencv-data       OpenCV Haar/LBP cascades (/usr/share/opencv4)
 #   fonts-dejavu-core DejaVu fonts (plots embed their own copy; kept for overlays)
+#   groff-base        groff, which the tests typeset the manual pages (`mpeg4face man`) with
+# and, with npm, two validators the tests use: gltf-validator (GLB files) and ajv (track.schema.json).
 set -euo pipefail
-packages=(ffmpeg libdlib-data libdlib-dev opencv-data fonts-dejavu-core)
+packages=(ffmpeg libdlib-data libdlib-dev opencv-data fonts-dejavu-core groff-base)
 missing=()
 for p in "${packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -24,4 +26,10 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 if command -v npm >/dev/null && [ ! -d "$root/.tools/node/node_modules/gltf-validator" ]; then
   npm install --silent --no-audit --no-fund --prefix "$root/.tools/node" gltf-validator@2.0.0-dev.3.10 >/dev/null 2>&1 \
     || echo "note: npm could not install gltf-validator; glTF files will be checked structurally only"
+fi
+# Ajv (npm, pure JS) checks the track files the tests write against docs/track.schema.json; optional
+# outside CI.
+if command -v npm >/dev/null && [ ! -d "$root/.tools/node/node_modules/ajv" ]; then
+  npm install --silent --no-audit --no-fund --prefix "$root/.tools/node" ajv@8.20.0 >/dev/null 2>&1 \
+    || echo "note: npm could not install ajv; track files will not be checked against their schema"
 fi

@@ -109,7 +109,7 @@ pub fn run(args: &AnimateArgs) -> anyhow::Result<()> {
             }
             None => None,
         };
-        let bar = indicatif::ProgressBar::new(seq.frames.len() as u64);
+        let bar = crate::terminal::quieted(indicatif::ProgressBar::new(seq.frames.len() as u64));
         let report = player::play(&model, &engine, &seq, opts, |k, f| {
             if let Some(v) = video.as_mut() {
                 v.push(f)?;
@@ -148,7 +148,7 @@ pub fn run(args: &AnimateArgs) -> anyhow::Result<()> {
         still.save_png(p)?;
         summary["peak_still"] = serde_json::json!({"path": p, "frame": k});
         if !args.json {
-            eprintln!("{}: expression peak at frame {k}", p.display());
+            crate::terminal::info!("{}: expression peak at frame {k}", p.display());
         }
     }
     if let Some(p) = &args.glb {
@@ -172,7 +172,12 @@ pub fn run(args: &AnimateArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
-        eprintln!("{} frames of {} on {}", seq.frames.len(), args.input.display(), model.mesh.name);
+        crate::terminal::info!(
+            "{} frames of {} on {}",
+            seq.frames.len(),
+            args.input.display(),
+            model.mesh.name
+        );
     }
     Ok(())
 }

@@ -83,7 +83,7 @@ pub fn run_train(a: &TrainAsmArgs) -> anyhow::Result<()> {
     };
     m.validate().map_err(user)?;
     track::io::write_atomic(&a.output, m.to_json().as_bytes()).map_err(user)?;
-    eprintln!(
+    crate::terminal::info!(
         "{}: {} faces, {} shape modes ({:.2}% of the variance), {} levels, profiles of {} samples",
         a.output.display(),
         m.samples,

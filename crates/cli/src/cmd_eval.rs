@@ -109,7 +109,7 @@ pub struct EvalArgs {
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let predictor = ShapePredictor::load(&args.model).map_err(user)?;
     make(args.detector).map_err(user)?;
-    let bar = ProgressBar::new(0);
+    let bar = crate::terminal::quieted(ProgressBar::new(0));
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {eta}").expect("valid template"),
     );

@@ -254,13 +254,14 @@ fn convert(args: ConvertArgs) -> anyhow::Result<()> {
     } else if seq.fps.fract() != 0.0
         && fba::seqio::SeqFormat::from_path(&args.output).ok() == Some(fba::seqio::SeqFormat::Fap)
     {
-        eprintln!(
+        crate::terminal::info!(
             "note: {} fps is not a whole number: Xface plays it at {} fps (--fps sets the rate written)",
-            seq.fps, seq.fps as i32
+            seq.fps,
+            seq.fps as i32
         );
     }
     write_any(&args.output, &seq).with_context(|| format!("converting {}", args.input.display()))?;
-    eprintln!("wrote {} ({} frames)", args.output.display(), seq.frames.len());
+    crate::terminal::info!("wrote {} ({} frames)", args.output.display(), seq.frames.len());
     Ok(())
 }
 
@@ -289,7 +290,12 @@ fn plot(args: PlotArgs) -> anyhow::Result<()> {
     let title = args.file.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
     pipeline::plot::fap_curves(&seq, &title, &faps, &args.output, args.size)
         .map_err(crate::exit::pipeline)?;
-    eprintln!("wrote {} ({} FAPs, {} frames)", args.output.display(), faps.len(), seq.frames.len());
+    crate::terminal::info!(
+        "wrote {} ({} FAPs, {} frames)",
+        args.output.display(),
+        faps.len(),
+        seq.frames.len()
+    );
     Ok(())
 }
 

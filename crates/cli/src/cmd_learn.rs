@@ -21,7 +21,7 @@ fn bar(len: u64, msg: &str) -> ProgressBar {
         b.set_style(s.progress_chars("=> "));
     }
     b.set_message(msg.to_string());
-    b
+    crate::terminal::quieted(b)
 }
 
 /// Write a synthetic training corpus for `train-mapper`.

@@ -237,7 +237,7 @@ fn run_live(args: &RunArgs) -> anyhow::Result<()> {
     if !lat.is_empty() {
         let mut s = lat.clone();
         s.sort_by(f64::total_cmp);
-        eprintln!(
+        crate::terminal::info!(
             "{name}: {} frames, {} with a face; latency per frame median {:.2} ms, p95 {:.2} ms, max {:.2} ms",
             lat.len(),
             session.tracked_frames(),
@@ -274,7 +274,10 @@ pub fn run_demo(a: &DemoArgs) -> anyhow::Result<()> {
             clip.display()
         )));
     }
-    eprintln!("demo: the sample clip {} (\"carphone\", 176x144, 120 frames, 30 fps)", clip.display());
+    crate::terminal::info!(
+        "demo: the sample clip {} (\"carphone\", 176x144, 120 frames, 30 fps)",
+        clip.display()
+    );
     let args = RunArgs {
         video: Some(clip),
         output: Some(a.output.clone()),
@@ -296,6 +299,6 @@ pub fn run_demo(a: &DemoArgs) -> anyhow::Result<()> {
         contact_sheet: None,
     };
     run(&args)?;
-    eprintln!("demo: open {}/side_by_side.mp4 to see it", a.output.display());
+    crate::terminal::info!("demo: open {}/side_by_side.mp4 to see it", a.output.display());
     Ok(())
 }

@@ -329,7 +329,7 @@ fn render_video(
     let opts = animate::RenderOptions { width: size, height: size, ..Default::default() };
     let mut renderer = animate::Renderer::new(opts);
     let mut writer = track::video::VideoWriter::create(out, size, size, seq.fps as f64).map_err(user)?;
-    let pb = indicatif::ProgressBar::new(seq.frames.len() as u64);
+    let pb = crate::terminal::quieted(indicatif::ProgressBar::new(seq.frames.len() as u64));
     pb.set_prefix("render truth");
     let mut pos = Vec::new();
     let mut exact = Vec::with_capacity(seq.frames.len());

@@ -44,6 +44,15 @@ impl TrackMethod {
     }
 }
 
+/// The layout of `track --csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CsvFormat {
+    /// One row per frame: index, time_s, then x, y of each of the 68 landmarks.
+    Wide,
+    /// OpenFace 2's per-frame CSV: gaze, head pose and the 68 landmarks in its column names.
+    Openface,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum PixFmt {
     Rgb24,
@@ -76,9 +85,12 @@ pub struct TrackArgs {
     /// Also write an MP4 with the landmarks and box drawn on every frame.
     #[arg(long)]
     pub overlay: Option<PathBuf>,
-    /// Also write the landmarks as wide CSV (index,time_s,x0,y0,...) beside the JSON (same name, .csv).
-    #[arg(long)]
-    pub csv: bool,
+    /// Also write a CSV beside the JSON (same name, .csv): `--csv` or `--csv wide` the landmarks as
+    /// one row per frame (index,time_s,x0,y0,...); `--csv openface` the columns OpenFace 2's
+    /// FeatureExtraction writes (frame, face_id, timestamp, confidence, success, gaze_*, pose_T*,
+    /// pose_R*, x_0..x_67, y_0..y_67), for tools that read OpenFace output.
+    #[arg(long, value_enum, value_name = "FORMAT", num_args = 0..=1, default_missing_value = "wide")]
+    pub csv: Option<CsvFormat>,
     /// Detect and fit every frame independently (no Kalman filter, no tracking).
     #[arg(long)]
     pub no_kalman: bool,
@@ -123,7 +135,7 @@ pub struct TrainShapePcaArgs {
 pub fn run_train(a: &TrainShapePcaArgs) -> anyhow::Result<()> {
     let m = ShapePca::train_from_dir(&a.dir, a.modes).map_err(user)?;
     track::io::write_atomic(&a.output, m.to_json().as_bytes()).map_err(user)?;
-    eprintln!(
+    crate::terminal::info!(
         "{}: {} shapes, {} modes explain {:.2}% of the aligned shape variance",
         a.output.display(),
         m.samples,
@@ -179,7 +191,7 @@ fn progress(reader: &VideoReader, what: &str) -> ProgressBar {
         bar.set_style(style.progress_chars("=> "));
     }
     bar.set_message(what.to_string());
-    bar
+    crate::terminal::quieted(bar)
 }
 
 pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
@@ -232,11 +244,16 @@ pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
             w.write(&img).map_err(user)?;
         }
     }
-    let json = serde_json::to_string(&track).context("serialising the track")?;
-    track::io::write_atomic(output, json.as_bytes()).map_err(user)?;
-    if a.csv {
+    track::io::write_atomic(output, track.to_json().as_bytes()).map_err(user)?;
+    if let Some(format) = a.csv {
         let csv_path = output.with_extension("csv");
-        let text = track::io::format_sequence_csv(&track.csv_rows(), 68);
+        let text = match format {
+            CsvFormat::Wide => track::io::format_sequence_csv(&track.csv_rows(), 68),
+            CsvFormat::Openface => {
+                let eyes = pipeline::openface::openface_eyeballs(&track);
+                pipeline::openface::openface_csv(&track, &eyes).map_err(user)?
+            }
+        };
         track::io::write_atomic(&csv_path, text.as_bytes()).map_err(user)?;
     }
     if let Some(w) = writer {
@@ -248,7 +265,7 @@ pub fn run(a: &TrackArgs) -> anyhow::Result<()> {
             tracker.stats.landmark_errors
         );
     }
-    eprintln!(
+    crate::terminal::info!(
         "{}: {} of {} frames tracked ({}), {} detections, {} losses",
         output.display(),
         track.tracked_frames(),

@@ -8,6 +8,7 @@ mod cmd_animate;
 mod cmd_asm;
 mod cmd_bench_run;
 mod cmd_bench_track;
+mod cmd_docs;
 mod cmd_eval;
 mod cmd_extract;
 mod cmd_fap;
@@ -38,6 +39,9 @@ MPEG-4 terms, one line each:
 #[derive(Parser)]
 #[command(name = "mpeg4face", version, about = ABOUT, propagate_version = true)]
 struct Cli {
+    /// No progress bars, notes or summaries on stderr: only warnings and errors.
+    #[arg(short, long, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -86,9 +90,15 @@ enum Command {
     /// Speed measurements against peers in the same run.
     #[command(subcommand)]
     Bench(cmd_bench_track::BenchCommand),
+    /// Shell completions on stdout, e.g. `mpeg4face completions bash > ~/.local/share/bash-completion/completions/mpeg4face`.
+    Completions(cmd_docs::CompletionsArgs),
+    /// Manual pages (roff): `mpeg4face man -o DIR` writes mpeg4face.1 and one page per subcommand;
+    /// without -o the main page goes to stdout (`mpeg4face man | man -l -`).
+    Man(cmd_docs::ManArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
+    terminal::set_quiet(cli.quiet);
     match cli.command {
         Command::Run(a) => cmd_run::run(&a),
         Command::Demo(a) => cmd_run::run_demo(&a),
@@ -110,6 +120,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::TrainAsm(a) => cmd_asm::run_train(&a),
         Command::ScoreTransfer(a) => cmd_transfer::run(&a),
         Command::Bench(c) => cmd_bench_track::run(&c),
+        Command::Completions(a) => cmd_docs::run_completions::<Cli>(&a),
+        Command::Man(a) => cmd_docs::run_man::<Cli>(&a),
     }
 }
 

@@ -1,8 +1,41 @@
 //! What the CLI prints on stderr: the pipeline's progress (one indicatif bar or spinner per stage),
-//! notices as they arise, and the lines a run ends with.
+//! notices as they arise, and the lines a run ends with; `--quiet` keeps only warnings and errors.
 
-use indicatif::{ProgressBar, ProgressStyle};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use pipeline::{Notice, Progress, Stage};
+
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// `--quiet`: no progress bars, notes or summaries on stderr; warnings and errors still print.
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, Ordering::Relaxed);
+}
+
+/// Whether `--quiet` was given.
+pub fn is_quiet() -> bool {
+    QUIET.load(Ordering::Relaxed)
+}
+
+/// `eprintln!` for what a command reports on success (what it wrote, how fast): nothing with
+/// `--quiet`.
+macro_rules! info {
+    ($($arg:tt)*) => {
+        if !$crate::terminal::is_quiet() {
+            eprintln!($($arg)*);
+        }
+    };
+}
+pub(crate) use info;
+
+/// `b`, drawn nowhere with `--quiet`.
+pub fn quieted(b: ProgressBar) -> ProgressBar {
+    if is_quiet() {
+        b.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    b
+}
 
 /// A bar of `len` steps, or a spinner when the length is unknown, labelled `prefix`.
 pub fn bar(len: Option<usize>, prefix: &str) -> ProgressBar {
@@ -19,7 +52,7 @@ pub fn bar(len: Option<usize>, prefix: &str) -> ProgressBar {
         b.set_style(style.progress_chars("=> "));
     }
     b.set_prefix(prefix.to_string());
-    b
+    quieted(b)
 }
 
 /// Progress bars on stderr for [`pipeline::Pipeline::run`].
@@ -50,6 +83,9 @@ impl Progress for Bars {
     }
 
     fn notice(&mut self, notice: &Notice) {
+        if is_quiet() && matches!(notice, Notice::Note(_)) {
+            return;
+        }
         match &self.current {
             Some(b) => b.suspend(|| eprintln!("{notice}")),
             None => eprintln!("{notice}"),
@@ -59,19 +95,19 @@ impl Progress for Bars {
 
 /// Print notices on stderr.
 pub fn print_notices(notices: &[Notice]) {
-    for n in notices {
+    for n in notices.iter().filter(|n| !(is_quiet() && matches!(n, Notice::Note(_)))) {
         eprintln!("{n}");
     }
 }
 
 /// The few lines `run` prints when done.
 pub fn print_summary(summary: &pipeline::Summary, out: &std::path::Path) {
-    eprintln!(
+    info!(
         "{}: {} of {} frames tracked; FAPs by {}; neutral frame {}",
         summary.video, summary.tracked_frames, summary.frames, summary.fap_path, summary.neutral_frame
     );
     for (stage, s) in &summary.stages {
-        eprintln!("  {stage:7} {:7.2} s  {:8.1} fps", s.seconds, s.fps);
+        info!("  {stage:7} {:7.2} s  {:8.1} fps", s.seconds, s.fps);
     }
-    eprintln!("wrote {} files to {} (see summary.json)", summary.outputs.len() + 1, out.display());
+    info!("wrote {} files to {} (see summary.json)", summary.outputs.len() + 1, out.display());
 }

@@ -60,3 +60,129 @@ fn a_peer_track_is_scored_beside_ours() {
     assert!(!o.status.success());
     assert!(!dir.path().join("x.json").exists());
 }
+
+/// `track --csv openface` on a real clip: one row per frame in OpenFace 2's columns, the landmarks
+/// those of track.json, and the file reads as OpenFace output is read in Python (the csv module with
+/// OpenFace's ", " separators, the way py-feat's `read_openface` strips the column names).
+#[test]
+fn an_openface_csv_matches_the_track_and_reads_as_openface_output() {
+    if !common::have_dlib_model() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let video = data().join("video/carphone.mp4");
+    let out = dir.path().join("t.json");
+    let o = mpeg4face(&["track", video.to_str().unwrap(), "-o", out.to_str().unwrap(), "--csv", "openface"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let track: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let frames = track["frames"].as_array().unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("t.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(", ").collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(", ").map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), frames.len());
+    for (row, f) in rows.iter().zip(frames) {
+        assert_eq!(row.len(), header.len());
+        assert_eq!(row[col("frame")] as usize, f["index"].as_u64().unwrap() as usize + 1);
+        let tracked = !f["landmarks"].is_null();
+        assert_eq!(row[col("success")] == 1.0, tracked);
+        if tracked {
+            let lm = f["landmarks"].as_array().unwrap();
+            for k in [0, 30, 67] {
+                let x = lm[k][0].as_f64().unwrap();
+                assert!((row[col(&format!("x_{k}"))] - x).abs() <= 0.051, "frame {}: x_{k}", f["index"]);
+            }
+            // a face 176 px wide seen by the nominal camera lies in front of it, at a head's distance
+            let tz = row[col("pose_Tz")];
+            assert!((100.0..2000.0).contains(&tz), "pose_Tz {tz}");
+            let g = [row[col("gaze_0_x")], row[col("gaze_0_y")], row[col("gaze_0_z")]];
+            let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+            assert!((norm - 1.0).abs() < 1e-3 && g[2] < 0.0, "gaze_0 {g:?}");
+        }
+    }
+    let check = r#"
+import csv, sys
+with open(sys.argv[1], newline="") as f:
+    rows = list(csv.DictReader(f, skipinitialspace=True))
+cols = [c.strip() for c in rows[0].keys()]
+need = ["frame", "face_id", "timestamp", "confidence", "success", "pose_Tx", "pose_Rz", "gaze_angle_x", "x_0", "y_67"]
+missing = [c for c in need if c not in cols]
+assert not missing, missing
+assert all(float(r["success"]) in (0.0, 1.0) for r in rows)
+print(len(rows))
+"#;
+    match std::process::Command::new("python3").arg("-c").arg(check).arg(dir.path().join("t.csv")).output() {
+        Ok(p) => {
+            assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
+            assert_eq!(String::from_utf8_lossy(&p.stdout).trim(), frames.len().to_string());
+        }
+        Err(e) => eprintln!("python3 not run ({e}): the Python reading is not checked"),
+    }
+}
+
+/// The track files `track` writes (ERT and mesh landmarkers) are valid against the published
+/// schema `docs/track.schema.json`, checked by Ajv (npm, installed by scripts/install-deps.sh); a
+/// frame with 67 landmarks is not.
+#[test]
+fn track_files_follow_their_json_schema() {
+    if !common::have_dlib_model() {
+        return;
+    }
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let node_modules = root.join(".tools/node/node_modules");
+    if !node_modules.join("ajv").exists() {
+        assert!(
+            std::env::var_os("MPEG4FACE_REQUIRE_VIEWERS").is_none(),
+            "ajv is missing: run scripts/install-deps.sh"
+        );
+        eprintln!("skipped: ajv is not installed (scripts/install-deps.sh installs it)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let video = data().join("video/carphone.mp4");
+    let mut files = Vec::new();
+    for landmarker in ["ert", "mesh"] {
+        let out = dir.path().join(format!("{landmarker}.json"));
+        let o = mpeg4face(&[
+            "track",
+            video.to_str().unwrap(),
+            "--landmarker",
+            landmarker,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{landmarker}: {}", stderr(&o));
+        files.push(out);
+    }
+    // the same file with one landmark dropped from the first frame with a face
+    let mut broken: serde_json::Value = serde_json::from_slice(&std::fs::read(&files[0]).unwrap()).unwrap();
+    let frame =
+        broken["frames"].as_array_mut().unwrap().iter_mut().find(|f| !f["landmarks"].is_null()).unwrap();
+    frame["landmarks"].as_array_mut().unwrap().pop();
+    let broken_path = dir.path().join("broken.json");
+    std::fs::write(&broken_path, serde_json::to_vec(&broken).unwrap()).unwrap();
+    let script = r#"
+const fs = require("fs");
+const Ajv = require("ajv/dist/2020");
+const validate = new Ajv({ allErrors: true }).compile(JSON.parse(fs.readFileSync(process.argv[1])));
+const verdicts = process.argv.slice(2).map((f) => {
+  const ok = validate(JSON.parse(fs.readFileSync(f)));
+  if (!ok) console.error(f, JSON.stringify(validate.errors.slice(0, 3)));
+  return ok ? "valid" : "invalid";
+});
+console.log(verdicts.join(" "));
+"#;
+    let schema = root.join("docs/track.schema.json");
+    let o = std::process::Command::new("node")
+        .arg("-e")
+        .arg(script)
+        .arg(&schema)
+        .args(&files)
+        .arg(&broken_path)
+        .env("NODE_PATH", &node_modules)
+        .output()
+        .expect("running node");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "valid valid invalid", "{}", stderr(&o));
+}

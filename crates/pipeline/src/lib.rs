@@ -13,6 +13,7 @@
 //!   its lid apertures; [`mod@transfer`]: how the source's expressions reached it (correlation and
 //!   amplitude per measure in a face-aligned frame, blinks as events); [`contact_sheet`]: source |
 //!   avatar where each expression peaks, in one picture.
+//! - [`openface`]: a track as OpenFace 2's per-frame CSV (gaze, head pose, 68 landmarks).
 //! - [`track_all`], [`read_track`], [`data_dir`], [`load_model`], [`plot`]: the parts, for front
 //!   ends that need one of them.
 //!
@@ -57,6 +58,7 @@ mod eyeballs;
 mod fap_path;
 pub mod folder_lock;
 mod live;
+pub mod openface;
 mod outputs;
 pub mod plot;
 mod progress;

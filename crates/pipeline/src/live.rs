@@ -220,9 +220,7 @@ impl LiveSession {
     /// Write `track.json` and `anim.fap` of the frames so far into `dir` (created if missing).
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::Input(format!("{}: {e}", dir.display())))?;
-        let json = serde_json::to_string(&self.track())
-            .map_err(|e| Error::Internal(format!("serialising the track: {e}")))?;
-        fba::write_atomic(&dir.join("track.json"), json.as_bytes())?;
+        fba::write_atomic(&dir.join("track.json"), self.track().to_json().as_bytes())?;
         fba::fapfile::write(&dir.join("anim.fap"), &self.faps, fba::fapfile::Dialect::Mpeg4)?;
         Ok(())
     }

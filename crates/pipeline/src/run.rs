@@ -172,9 +172,7 @@ impl Pipeline {
         );
         if outputs.track {
             let p = outputs.path("track.json");
-            let json = serde_json::to_string(&track)
-                .map_err(|e| Error::Internal(format!("serialising the track: {e}")))?;
-            fba::write_atomic(&p, json.as_bytes())?;
+            fba::write_atomic(&p, track.to_json().as_bytes())?;
             written.push(p.display().to_string());
         }
         if track.tracked_frames() == 0 {

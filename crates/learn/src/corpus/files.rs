@@ -103,9 +103,7 @@ pub fn write_recording(dir: &Path, r: &Recording) -> Result<ManifestEntry, Learn
         psi: base("psi.csv"),
     };
     fba::fapfile::write(&dir.join(&e.fap), &r.faps, fba::Dialect::Mpeg4)?;
-    let track = serde_json::to_string(&r.to_track())
-        .map_err(|err| LearnError::Data(format!("serialising {}: {err}", e.track)))?;
-    fba::write_atomic(&dir.join(&e.track), track.as_bytes())?;
+    fba::write_atomic(&dir.join(&e.track), r.to_track().to_json().as_bytes())?;
     let ts = r.training_sequence()?;
     fba::write_atomic(&dir.join(&e.phi), csv(&ts.phi, &phi_head).as_bytes())?;
     fba::write_atomic(&dir.join(&e.psi), csv(&ts.psi, &faps).as_bytes())?;

@@ -8,4 +8,5 @@ pub mod track_file;
 pub use points::*;
 pub use track_file::{
     parse_track, read_track, write_track, IrisDetail, Track, TrackFrame, DEFAULT_FPS, MESH_TRACK_POINTS,
+    TRACK_FORMAT, TRACK_FORMAT_VERSION,
 };

@@ -118,12 +118,30 @@ impl Track {
             .collect()
     }
 
-    /// The track as JSON, the form [`read_track`] reads back unchanged.
+    /// The track as JSON, the form [`read_track`] reads back unchanged: `"format":
+    /// "mpeg4face-track"` and `"version":` [`TRACK_FORMAT_VERSION`] first, then the fields of
+    /// [`Track`] (described by the JSON Schema `docs/track.schema.json`).
     pub fn to_json(&self) -> String {
+        #[derive(Serialize)]
+        struct Versioned<'a> {
+            format: &'static str,
+            version: u32,
+            #[serde(flatten)]
+            track: &'a Track,
+        }
+        let v = Versioned { format: TRACK_FORMAT, version: TRACK_FORMAT_VERSION, track: self };
         // A struct of numbers, strings and options always serialises.
-        serde_json::to_string(self).unwrap_or_default()
+        serde_json::to_string(&v).unwrap_or_default()
     }
 }
+
+/// The `"format"` a track JSON file names itself by.
+pub const TRACK_FORMAT: &str = "mpeg4face-track";
+
+/// The version of the track JSON layout [`Track::to_json`] writes and [`read_track`] reads (files
+/// without `"version"`, such as hand-made ones, are read as this version). A reader refuses a newer
+/// version rather than misreading it.
+pub const TRACK_FORMAT_VERSION: u32 = 1;
 
 /// The frame rate a track file without `fps` is read at.
 pub const DEFAULT_FPS: f64 = 25.0;
@@ -226,6 +244,28 @@ fn from_json(text: &str, path: &Path) -> Result<Track, TrackFileError> {
     let Value::Object(top) = v else {
         return Err(format(format!("a JSON {}, not an object; expected {EXPECTED}", kind(&v))));
     };
+    match top.get("format") {
+        None | Some(Value::Null) => {}
+        Some(Value::String(f)) if f == TRACK_FORMAT => {}
+        Some(f) => return Err(format(format!("\"format\" is {f}, expected \"{TRACK_FORMAT}\""))),
+    }
+    match top.get("version") {
+        None | Some(Value::Null) => {}
+        Some(v) => match v.as_u64() {
+            Some(n) if (1..=TRACK_FORMAT_VERSION as u64).contains(&n) => {}
+            Some(n) if n > TRACK_FORMAT_VERSION as u64 => {
+                return Err(format(format!(
+                    "track format version {n} is newer than this program reads (up to \
+                     {TRACK_FORMAT_VERSION}): update mpeg4face"
+                )))
+            }
+            _ => {
+                return Err(format(format!(
+                    "\"version\" is {v}, expected a track format version (1 to {TRACK_FORMAT_VERSION})"
+                )))
+            }
+        },
+    }
     let frames = match top.get("frames") {
         Some(Value::Array(f)) => f,
         Some(other) => {
@@ -482,6 +522,23 @@ mod tests {
         let t = tracked(3);
         write_track(&path, &t).unwrap();
         assert_eq!(read_track(&path).unwrap(), t);
+    }
+
+    /// The file names its format and version first; a newer version or another format is refused
+    /// with the reason, and a file without either (made by hand) reads as the current version.
+    #[test]
+    fn the_track_file_carries_its_format_and_version() {
+        let json = tracked(2).to_json();
+        assert!(json.starts_with(r#"{"format":"mpeg4face-track","version":1,"fps":30.0"#), "{json}");
+        let newer = json.replace(r#""version":1"#, r#""version":2"#);
+        let e = err(newer.as_bytes(), "t.json");
+        assert!(e.contains("t.json") && e.contains("version 2 is newer"), "{e}");
+        let other = json.replace("mpeg4face-track", "something-else");
+        assert!(err(other.as_bytes(), "t.json").contains(r#"expected "mpeg4face-track""#));
+        let zero = json.replace(r#""version":1"#, r#""version":0"#);
+        assert!(err(zero.as_bytes(), "t.json").contains("expected a track format version"));
+        let bare = json.replace(r#""format":"mpeg4face-track","version":1,"#, "");
+        assert_eq!(parse_track(bare.as_bytes(), Path::new("t.json")).unwrap(), tracked(2));
     }
 
     /// A track with a mesh in one frame reads back unchanged; frames without one have no `mesh` key;
