@@ -15,6 +15,7 @@
 //!   avatar where each expression peaks, in one picture.
 //! - [`mod@self_model`]: the filmed person as the avatar (`model = "self"`): the generic face fitted
 //!   to the 3-D landmarks the clip's head motion gives and textured from its frames.
+//! - [`openface`]: a track as OpenFace 2's per-frame CSV (gaze, head pose, 68 landmarks).
 //! - [`track_all`], [`read_track`], [`data_dir`], [`load_model`], [`plot`]: the parts, for front
 //!   ends that need one of them.
 //!
@@ -59,6 +60,7 @@ mod eyeballs;
 mod fap_path;
 pub mod folder_lock;
 mod live;
+pub mod openface;
 mod outputs;
 pub mod plot;
 mod progress;
