@@ -60,3 +60,39 @@ fn a_peer_track_is_scored_beside_ours() {
     assert!(!o.status.success());
     assert!(!dir.path().join("x.json").exists());
 }
+
+/// `track --landmarker mesh -o t.json` on LivePortrait's d0 (a face in all 78 frames): every frame
+/// carries the 478-point mesh, 68 points and a box; the eyes are open in all but the blink (frames
+/// 64-68, looked at), so irises are given in at least 70 frames and never at the shut eyes of 65 and
+/// 66; the file reads back through the track reader.
+#[test]
+fn the_mesh_landmarker_writes_mesh_points_and_irises() {
+    if !common::have_dlib_model() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let video = data().join("video/liveportrait/d0.mp4");
+    let out = dir.path().join("t.json");
+    let o =
+        mpeg4face(&["track", video.to_str().unwrap(), "--landmarker", "mesh", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert!(v["method"].as_str().unwrap().starts_with("mesh+"), "{}", v["method"]);
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 78);
+    for f in frames {
+        let mesh = f["mesh"].as_array().unwrap_or_else(|| panic!("frame {}: no mesh", f["index"]));
+        assert_eq!(mesh.len(), 478, "frame {}", f["index"]);
+        assert!(mesh.iter().all(|p| p.as_array().unwrap().len() == 3));
+        assert_eq!(f["landmarks"].as_array().unwrap().len(), 68, "frame {}", f["index"]);
+        assert!(f["box"].is_object(), "frame {}", f["index"]);
+    }
+    let with_irises = frames.iter().filter(|f| f["irises"].is_array()).count();
+    assert!(with_irises >= 70, "irises in {with_irises} of 78 frames");
+    for k in [65, 66] {
+        assert!(frames[k]["irises"].is_null(), "frame {k}: irises at a shut eye");
+    }
+    let t = track::read_track(&out).unwrap();
+    assert_eq!(t.tracked_frames(), 78);
+    assert!(t.frames.iter().all(|f| f.mesh.as_ref().is_some_and(|m| m.len() == 478)));
+}

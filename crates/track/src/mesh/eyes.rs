@@ -58,10 +58,12 @@ pub fn iris_radius(iris: &[[f32; 3]]) -> f32 {
     edge.iter().map(|p| dist(xy(p), xy(c))).sum::<f32>() / edge.len() as f32
 }
 
-/// Lid opening over iris diameter at or below which the iris counts as hidden (visibility 0).
-pub const HIDDEN_OPENING: f32 = 0.25;
+/// Lid opening over iris diameter at or below which the iris counts as hidden (visibility 0). Set from
+/// the blinks of `tests/fixtures/blinks.json` (frames labelled by looking): shut eyes measure up to
+/// 0.30, open eyes from 0.73.
+pub const HIDDEN_OPENING: f32 = 0.35;
 /// Lid opening over iris diameter at or above which the iris counts as fully seen (visibility 1).
-pub const SEEN_OPENING: f32 = 0.55;
+pub const SEEN_OPENING: f32 = 0.65;
 
 /// 0–1, how much of the iris the lids leave visible: the lid opening at the eye's middle
 /// ([`CONTOUR_LID_PAIRS`]' middle pair) over the iris diameter ([`iris_radius`] × 2), mapped linearly
@@ -105,7 +107,7 @@ mod tests {
         let (shut, _) = eye(1.5);
         assert!((contour_eye_aspect_ratio(&shut).unwrap() - 0.05).abs() < 1e-5);
         assert_eq!(iris_visibility(&shut, &iris), 0.0);
-        let (half, _) = eye(4.0);
+        let (half, _) = eye(5.0);
         assert!((iris_visibility(&half, &iris) - 0.5).abs() < 1e-5);
         assert_eq!(contour_eye_aspect_ratio(&open[..10]), None);
     }
