@@ -8,9 +8,9 @@
 //! [`detector`] (BlazeFace with MediaPipe's anchors, decoding and weighted NMS), [`face_mesh`] (the
 //! rotated, 1.5 x square crop from a detection or from the previous mesh), [`iris`] (one crop an eye,
 //! the left eye mirrored) with the crop rules in [`crop`] and [`eye_crop`], model loading in [`model`]
-//! and the 468 -> 68 mapping in [`ibug`]. The models are ONNX conversions of MediaPipe's `.tflite`
-//! files (`models/mediapipe/NOTICE`, made by `bench/mediapipe_models.sh`), because tract's TFLite
-//! front end refuses them.
+//! (with MediaPipe's PReLU as one operation, [`prelu`]) and the 468 -> 68 mapping in [`ibug`]. The
+//! models are ONNX conversions of MediaPipe's `.tflite` files (`models/mediapipe/NOTICE`, made by
+//! `bench/mediapipe_models.sh`), because tract's TFLite front end refuses them.
 
 #![deny(missing_docs)]
 
@@ -24,6 +24,7 @@ pub mod face_mesh;
 pub mod ibug;
 pub mod iris;
 pub mod model;
+pub mod prelu;
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -58,7 +59,7 @@ pub struct MeshOptions {
 
 impl Default for MeshOptions {
     fn default() -> Self {
-        MeshOptions { optimisation: Optimisation::Optimized, batch_eyes: false }
+        MeshOptions { optimisation: Optimisation::FusedPrelu, batch_eyes: false }
     }
 }
 

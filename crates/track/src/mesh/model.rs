@@ -38,8 +38,10 @@ pub enum Optimisation {
     /// Typed and decluttered only: tract's reference kernels.
     Decluttered,
     /// `into_optimized`: constant folding and tract's fused, vectorised kernels.
-    #[default]
     Optimized,
+    /// [`Optimisation::Optimized`] after each PReLU is made one operation ([`super::prelu`]).
+    #[default]
+    FusedPrelu,
 }
 
 type Plan = std::sync::Arc<TypedRunnableModel>;
@@ -116,6 +118,10 @@ impl OnnxModel {
         let typed = match opt {
             Optimisation::Decluttered => typed.into_decluttered(),
             Optimisation::Optimized => typed.into_optimized(),
+            Optimisation::FusedPrelu => typed.into_decluttered().and_then(|mut m| {
+                super::prelu::fuse(&mut m)?;
+                m.into_optimized()
+            }),
         }
         .map_err(parse_err)?;
         let plan = typed.into_runnable().map_err(parse_err)?;
