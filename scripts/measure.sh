@@ -16,6 +16,7 @@ cd "$(dirname "$0")/.."
 MEASUREMENTS=(
   "smoother_jitter_table|tracker|smoother_jitter_table|15 min"
   "iris_jitter_on_real_clips|tracker|iris_jitter_on_real_clips|1 min"
+  "mesh_jitter|mesh_tracking|mesh_jitter_beside_ert|3 min"
   "seeta|detect|measure_seeta_on_full_data|6 min"
   "seeta_then_haar|detect|measure_fallback_on_full_data|5 min"
   "haar|detect|measure_haar_on_full_data|10 min"

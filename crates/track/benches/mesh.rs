@@ -1,6 +1,7 @@
 //! Face mesh + both irises a frame (the per-frame work of mesh tracking: crop from the previous mesh,
 //! mesh model, two eye crops and iris runs), for each tract preparation: decluttered only, optimised,
-//! optimised with both eyes in one batched iris run. With `MEDIAPIPE_PYTHON` set to the python of
+//! optimised with both eyes in one batched iris run, and both again with each PReLU fused into one
+//! operation (`track::mesh::prelu`). With `MEDIAPIPE_PYTHON` set to the python of
 //! the peer venv (bench/requirements-mediapipe.txt), MediaPipe's own runtime on the same frame is
 //! timed in the same run (`bench/mediapipe_speed.py`), on the same pinned core, and the ratio printed.
 //!
@@ -79,6 +80,11 @@ fn configs() -> Vec<(&'static str, MeshOptions)> {
         ("decluttered", MeshOptions { optimisation: Optimisation::Decluttered, batch_eyes: false }),
         ("optimized", MeshOptions { optimisation: Optimisation::Optimized, batch_eyes: false }),
         ("optimized_batched_eyes", MeshOptions { optimisation: Optimisation::Optimized, batch_eyes: true }),
+        ("fused_prelu", MeshOptions { optimisation: Optimisation::FusedPrelu, batch_eyes: false }),
+        (
+            "fused_prelu_batched_eyes",
+            MeshOptions { optimisation: Optimisation::FusedPrelu, batch_eyes: true },
+        ),
     ]
 }
 

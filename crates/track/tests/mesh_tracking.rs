@@ -145,3 +145,42 @@ fn a_whole_clip_is_tracked_from_one_detection() {
         assert!(d < near_ert_pct, "{name}: {d}% IOD from ERT");
     }
 }
+
+/// The jitter figures docs/BENCHMARKS.md publishes for the mesh landmarker: clip, jitter of the 68
+/// points per frame (no filter) and with the Kalman-PCA tracker, % IOD.
+const PUBLISHED_MESH_JITTER: [(&str, f64, f64); 4] = [
+    ("carphone.mp4", 2.76, 1.80),
+    ("liveportrait/d0.mp4", 0.635, 0.175),
+    ("liveportrait/d3.mp4", 0.795, 0.339),
+    ("liveportrait/d9.mp4", 0.949, 0.560),
+];
+
+/// Jitter of the 68 points of the mesh landmarker, per frame and tracked, beside dlib's ERT tracked,
+/// on shared clips; each mesh figure within 1.5x of the published one.
+#[test]
+#[ignore = "four clips, minutes; run with --release --ignored --nocapture"]
+fn mesh_jitter_beside_ert() {
+    use track::tracker::jitter;
+    println!("| clip | mesh per frame % IOD | mesh + Kalman-PCA % IOD | ERT + Kalman-PCA % IOD |");
+    println!("|---|---|---|---|");
+    let mut failures = Vec::new();
+    for (clip, raw_pub, kalman_pub) in PUBLISHED_MESH_JITTER {
+        let per_frame = TrackerConfig { kalman: false, ..mesh_config() };
+        let (raw, _) = track(clip, per_frame);
+        let (kalman, _) = track(clip, mesh_config());
+        let (ert, _) = track(clip, TrackerConfig::default());
+        let j = |t: &Track| jitter(&t.frames).map_or(f64::NAN, |j| j.mean_pct);
+        let (r, k, e) = (j(&raw), j(&kalman), j(&ert));
+        println!("| {clip} | {r:.3} | {k:.3} | {e:.3} |");
+        for (what, v, p) in [("per frame", r, raw_pub), ("Kalman-PCA", k, kalman_pub)] {
+            let (lo, hi) = (p / 1.5, p * 1.5);
+            let ok = (lo..=hi).contains(&v);
+            let what = format!("mesh jitter {what} {clip}, % IOD");
+            println!("FIGURE\t{what}\t{v:.3}\t{p}\t{lo:.3} to {hi:.3}\t{}", if ok { "ok" } else { "OUT" });
+            if !ok {
+                failures.push(format!("{what}: measured {v:.3}, published {p}, bounds {lo:.3} to {hi:.3}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
