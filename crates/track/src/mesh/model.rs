@@ -55,6 +55,8 @@ pub struct OnnxModel {
     /// For each entry of `spec.outputs`, the index of the model output of that shape.
     output_order: Vec<usize>,
     plan: Plan,
+    /// The plan's run state, kept from one run to the next so that each run reuses its buffers.
+    state: std::sync::Mutex<TypedSimpleState>,
 }
 
 impl OnnxModel {
@@ -125,7 +127,8 @@ impl OnnxModel {
         }
         .map_err(parse_err)?;
         let plan = typed.into_runnable().map_err(parse_err)?;
-        Ok(OnnxModel { path, spec, batch, output_order, plan })
+        let state = std::sync::Mutex::new(plan.spawn().map_err(parse_err)?);
+        Ok(OnnxModel { path, spec, batch, output_order, plan, state })
     }
 
     /// The file this model was loaded from.
@@ -146,7 +149,13 @@ impl OnnxModel {
         let mut shape = self.spec.input.to_vec();
         shape[0] = self.batch;
         let tensor = Tensor::from_shape(&shape, input).map_err(|e| run_err(format!("{e:#}")))?;
-        let outputs = self.plan.run(tvec!(tensor.into())).map_err(|e| run_err(format!("{e:#}")))?;
+        let input = tvec!(tensor.into());
+        let outputs = match self.state.try_lock() {
+            Ok(mut state) => state.run(input),
+            // Busy in another thread (or poisoned by a panic there): a state of its own.
+            Err(_) => self.plan.run(input),
+        }
+        .map_err(|e| run_err(format!("{e:#}")))?;
         self.output_order
             .iter()
             .map(|&i| {
