@@ -5,7 +5,7 @@
 //! the peer venv (bench/requirements-mediapipe.txt), MediaPipe's own runtime on the same frame is
 //! timed in the same run (`bench/mediapipe_speed.py`), on the same pinned core, and the ratio printed.
 //!
-//! `MEDIAPIPE_PYTHON=/tmp/mpeg4face-venv-mediapipe/bin/python cargo bench -p track --bench mesh`
+//! `MEDIAPIPE_PYTHON=/tmp/mpeg4face-venv-mediapipe/bin/python cargo bench --workspace --bench mesh`
 //! (data from ../shared/data or `MPEG4FACE_DATA`).
 #![allow(missing_docs)] // criterion_group! makes an undocumented public function
 
