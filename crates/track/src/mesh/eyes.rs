@@ -60,7 +60,7 @@ pub fn iris_radius(iris: &[[f32; 3]]) -> f32 {
 
 /// Lid opening over iris diameter at or below which the iris counts as hidden (visibility 0). Set from
 /// the blinks of `tests/fixtures/blinks.json` (frames labelled by looking): shut eyes measure up to
-/// 0.30, open eyes from 0.73.
+/// 0.34, open eyes from 0.73.
 pub const HIDDEN_OPENING: f32 = 0.35;
 /// Lid opening over iris diameter at or above which the iris counts as fully seen (visibility 1).
 pub const SEEN_OPENING: f32 = 0.65;
