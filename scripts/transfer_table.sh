@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Expression transfer on the shared LivePortrait clips: `mpeg4face run` (no videos) on every clip for
-# each FAP path / model — the defaults, `--model james`, and the camera path with a nominal camera
-# (focal length = frame width, principal point at the centre) — then one Markdown table per path of
+# each FAP path / model — the defaults, `--model james`, the camera path with a nominal camera
+# (focal length = frame width, principal point at the centre), and the fit (`--fit`, its own nominal
+# camera) on the canonical face and on james — then one Markdown table per path of
 # r and amplitude (min–median–max over the clips) per measure from each run's summary.json, and
 # the blinks. Usage: scripts/transfer_table.sh [OUT_DIR] (default /tmp/mpeg4face-transfer);
-# MPEG4FACE_BIN=path runs that binary instead of building the release one.
+# MPEG4FACE_BIN=path runs that binary instead of building the release one; TRANSFER_PATHS="fit
+# fit-james" runs only those paths (default: all).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="${1:-/tmp/mpeg4face-transfer}"
@@ -20,11 +22,14 @@ for clip in "${clips[@]}"; do
   w="${size%,*}"; h="${size#*,}"
   cam="$out/camera-$name.json"
   python3 -c "import json,sys; w,h=int(sys.argv[1]),int(sys.argv[2]); print(json.dumps({'fx':w,'fy':w,'cx':(w-1)/2,'cy':(h-1)/2,'width':w,'height':h}))" "$w" "$h" > "$cam"
-  for path in default james camera; do
+  for path in ${TRANSFER_PATHS:-default james camera fit fit-james}; do
     case "$path" in
       default) extra=() ;;
       james) extra=(--model james) ;;
       camera) extra=(--camera "$cam") ;;
+      fit) extra=(--fit) ;;
+      fit-james) extra=(--fit --model james) ;;
+      *) echo "unknown path $path" >&2; exit 1 ;;
     esac
     "$bin" run "$clip" -o "$out/$path/$name" --no-video --data "$data" "${extra[@]}" >/dev/null 2>"$out/$path-$name.log" \
       || echo "$path $name: run failed, see $out/$path-$name.log" >&2
@@ -35,7 +40,9 @@ import json, sys, glob, os, statistics
 out = sys.argv[1]
 paths = [("default", "`run` defaults (learned mapper, canonical face)"),
          ("james", "`--model james` (the same FAPs on the james scan)"),
-         ("camera", "`--camera` nominal camera (3-D recovery, canonical face)")]
+         ("camera", "`--camera` nominal camera (3-D recovery, canonical face)"),
+         ("fit", "`--fit` (the fit through the canonical face, nominal camera)"),
+         ("fit-james", "`--fit --model james` (the fit's FAPs on the james scan)")]
 def rng(v):
     v = [x for x in v if x is not None]
     if not v:
@@ -45,6 +52,8 @@ for key, title in paths:
     runs = sorted(glob.glob(os.path.join(out, key, "*", "summary.json")))
     reps = [json.load(open(p)).get("transfer") for p in runs]
     reps = [r for r in reps if r]
+    if not reps:
+        continue
     print(f"\n**{title}**, {len(reps)} clips:\n")
     print("| measure | r (min – median – max) | amplitude (min – median – max) |")
     print("|---|---|---|")

@@ -8,7 +8,8 @@
 //!    `track.json`;
 //! 2. **faps**: with `--camera`, 3-D recovery with a known camera (§III-E: PnP head pose, the subject's
 //!    neutral shape, feature-point displacements over FAPUs); without one, the learned 2-D → FAP mapper
-//!    (§IV) → `anim.fap`, `faps.png`;
+//!    (§IV); with `--fit`, the fit through the face model (head pose and FAPs per frame, with the
+//!    nominal camera or `--camera`) → `anim.fap`, `faps.png`;
 //! 3. **export**: the FAPs on the chosen face model as glTF morph targets → `anim.glb`, and ARKit-52
 //!    blendshape weights → `arkit.csv`;
 //! 4. **render**: the source with its (smoothed) landmarks → `overlay.mp4`, and beside the animated
@@ -44,8 +45,13 @@ pub struct RunArgs {
     #[arg(long)]
     pub camera: Option<PathBuf>,
     /// The learned mapper to use without a camera (default: the one built into mpeg4face).
-    #[arg(long, conflicts_with = "camera")]
+    #[arg(long, conflicts_with_all = ["camera", "fit"])]
     pub mapper: Option<PathBuf>,
+    /// FAPs by the fit through the canonical face model: per frame the head pose and the FAPs
+    /// whose deformed model projects onto the tracked landmarks (a pinhole with focal length = the
+    /// frame width, or the `--camera` given).
+    #[arg(long)]
+    pub fit: bool,
     /// Face model for anim.glb and side_by_side.mp4: canonical, candide, james, arkit, or a file.
     #[arg(long, default_value = "canonical")]
     pub model: String,
@@ -119,9 +125,10 @@ impl From<LandmarkerChoice> for track::tracker::Landmarker {
 impl RunArgs {
     /// The pipeline configuration these arguments ask for.
     pub fn config(&self) -> PipelineConfig {
-        let fap_source = match &self.camera {
-            Some(c) => FapSource::Camera(c.clone()),
-            None => FapSource::Mapper(self.mapper.clone()),
+        let fap_source = match (&self.camera, self.fit) {
+            (c, true) => FapSource::Fit(c.clone()),
+            (Some(c), false) => FapSource::Camera(c.clone()),
+            (None, false) => FapSource::Mapper(self.mapper.clone()),
         };
         PipelineConfig {
             fap_source,
@@ -280,6 +287,7 @@ pub fn run_demo(a: &DemoArgs) -> anyhow::Result<()> {
         output: Some(a.output.clone()),
         camera: None,
         mapper: None,
+        fit: false,
         model: a.model.clone(),
         neutral: None,
         face: 0,

@@ -3,7 +3,8 @@
 //! A known FAP performance (`learn::synth`: coarticulated speech, expressions, blinks, brow raises and
 //! head motion) drives the textured 3-D scan `menpo3d-james` through the FAP engine; the renderer films
 //! it with a known pinhole camera into an H.264 video. `mpeg4face run` then turns that video back into
-//! FAPs twice — with the camera (3-D recovery, §III-E) and without it (the learned mapper, §IV) — and
+//! FAPs three times — with the camera (3-D recovery, §III-E), without it (the learned mapper, §IV) and
+//! by the fit through the face model with a nominal camera (`run --fit`) — and
 //! the recovered `anim.fap` files are compared with the FAPs that made the video, per FAP group, in
 //! FAP units (the standard's units: FAPU/1024 of the face's own proportions, 1e-5 rad for rotations).
 //!
@@ -214,12 +215,13 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
 
     let mut paths = Vec::new();
     let mut failed = Vec::new();
-    for (label, cam_file) in [("camera", Some(dir.join("camera.json"))), ("learned", None)] {
+    let sources = [
+        ("camera", FapSource::Camera(dir.join("camera.json"))),
+        ("learned", FapSource::Mapper(None)),
+        ("fit", FapSource::Fit(None)),
+    ];
+    for (label, fap_source) in sources.clone() {
         let out = dir.join(format!("run-{label}"));
-        let fap_source = match cam_file {
-            Some(c) => FapSource::Camera(c),
-            None => FapSource::Mapper(None),
-        };
         let config = PipelineConfig {
             fap_source,
             model: "canonical".into(),
@@ -263,9 +265,8 @@ pub fn run_selftest(a: &SelftestArgs) -> anyhow::Result<()> {
             gaze_frames,
         });
     }
-    for (label, cam_file) in [("camera", Some(dir.join("camera.json"))), ("learned", None)] {
-        let source = cam_file.map_or(FapSource::Mapper(None), FapSource::Camera);
-        let path = FapPath::load(&source).map_err(perr)?;
+    for (label, source) in sources {
+        let path = FapPath::load_in(&source, &data_dir(a.data.as_deref())).map_err(perr)?;
         let result = path
             .faps(&exact_track, Some(0))
             .map_err(perr)

@@ -1,5 +1,6 @@
 //! How FAPs are made from a 2-D landmark track: with a calibrated camera by 3-D recovery (paper
-//! §III-E), or without one by the learned mapper (paper §IV) plus the eyeballs from the irises.
+//! §III-E), without one by the learned mapper (paper §IV) plus the eyeballs from the irises, or by
+//! the fit through the face model ([`crate::fit`], §III-E and §VI) plus the eyeballs.
 
 use std::path::{Path, PathBuf};
 
@@ -18,6 +19,9 @@ pub enum FapSource {
     /// The learned mapper in this file (`.json` or `.bin` from `mpeg4face train-mapper`), or the
     /// built-in one for `None` (§IV).
     Mapper(Option<PathBuf>),
+    /// The fit through the canonical face model ([`crate::fit`]): with this calibrated camera, or
+    /// the nominal one for `None`.
+    Fit(Option<PathBuf>),
 }
 
 impl Default for FapSource {
@@ -50,6 +54,13 @@ pub enum FapPath {
         /// The camera file, for reports.
         source: String,
     },
+    /// The fit through the face model.
+    Fit {
+        /// The fit, loaded.
+        fit: Box<crate::fit::FapFit>,
+        /// The camera file or `nominal camera`, for reports.
+        source: String,
+    },
     /// §IV: the learned mapper.
     Mapper {
         /// The mapper.
@@ -73,9 +84,27 @@ pub struct TrackFaps {
 }
 
 impl FapPath {
-    /// Load the camera or the mapper `source` names.
+    /// Load the camera or the mapper `source` names (the fit's model from the data folder
+    /// [`crate::data_dir`] finds).
     pub fn load(source: &FapSource) -> Result<FapPath> {
+        Self::load_in(source, &crate::data_dir(None))
+    }
+
+    /// [`FapPath::load`] with the shared data folder `data`.
+    pub fn load_in(source: &FapSource, data: &Path) -> Result<FapPath> {
         match source {
+            FapSource::Fit(c) => {
+                let (model, engine) = crate::load_model("canonical", data)?;
+                let mut fit = crate::fit::FapFit::new(&model, &engine, data)?;
+                let source = match c {
+                    Some(c) => {
+                        fit = fit.with_camera(recon::camera::Camera::load(c).map_err(input)?);
+                        c.display().to_string()
+                    }
+                    None => "nominal camera".to_string(),
+                };
+                Ok(FapPath::Fit { fit: Box::new(fit), source })
+            }
             FapSource::Camera(c) => {
                 let camera = recon::camera::Camera::load(c).map_err(input)?;
                 let model = Box::new(recon::model::FaceModel3d::default_face());
@@ -104,6 +133,9 @@ impl FapPath {
                 format!("camera {source}: 3-D recovery, PnP head pose + neutral 3-D shape (paper §III-E)")
             }
             FapPath::Mapper { source, .. } => format!("learned mapper ({source}, paper §IV)"),
+            FapPath::Fit { source, .. } => {
+                format!("fit through the canonical face ({source}): pose and FAPs by Levenberg–Marquardt")
+            }
         }
     }
 
@@ -135,6 +167,22 @@ impl FapPath {
                 let mut m = mapper.map_track(track, neutral).map_err(input)?;
                 let notices = add_eyeballs(track, &mut m.faps, m.neutral_frame);
                 Ok(TrackFaps { faps: m.faps, neutral_frame: m.neutral_frame, decoder: m.decoder, notices })
+            }
+            FapPath::Fit { fit, .. } => {
+                let mut f = fit.fit_track(track, neutral)?;
+                let s = &f.subject;
+                let mut notices = vec![Notice::Note(format!(
+                    "fit: the subject's face is the model's × {:.2} wide, × {:.2} high; neutral frame {} \
+                     fitted to {:.3} eye-corner distances RMS ({:.3} before the local fit)",
+                    s.scale[0], s.scale[1], f.neutral_frame, s.rms, s.rms_global
+                ))];
+                notices.extend(add_eyeballs(track, &mut f.faps, f.neutral_frame));
+                Ok(TrackFaps {
+                    faps: f.faps,
+                    neutral_frame: f.neutral_frame,
+                    decoder: "fit".to_string(),
+                    notices,
+                })
             }
         }
     }

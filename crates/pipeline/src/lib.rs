@@ -8,7 +8,8 @@
 //! - [`LiveSession`]: live input frame by frame ([`LiveSession::push`] → [`LiveFrame`]: landmarks,
 //!   irises, FAPs, latency).
 //! - [`FapPath`]: FAPs from a track, by 3-D recovery with a calibrated camera (§III-E) or by the
-//!   learned mapper (§IV) with the eyeballs from the irises ([`add_eyeballs`]).
+//!   learned mapper (§IV) with the eyeballs from the irises ([`add_eyeballs`]), or by the fit through
+//!   the face model ([`mod@fit`]).
 //! - [`avatar`]: `avatar.json`, the animated face's 68 landmarks projected by the render camera and
 //!   its lid apertures; [`mod@transfer`]: how the source's expressions reached it (correlation and
 //!   amplitude per measure in a face-aligned frame, blinks as events); [`contact_sheet`]: source |
@@ -55,6 +56,7 @@ mod error;
 mod export;
 mod eyeballs;
 mod fap_path;
+pub mod fit;
 pub mod folder_lock;
 mod live;
 mod outputs;

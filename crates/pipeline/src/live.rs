@@ -77,10 +77,17 @@ impl LiveSession {
                     view: Box::new(recon::SingleViewStream::new(camera, &model)),
                     gate: GazeGate::new(GazeOptions::per_frame()),
                 },
-                FapPath::Mapper { .. } => {
-                    return Err(Error::Internal("a camera source loaded a mapper".into()))
+                FapPath::Mapper { .. } | FapPath::Fit { .. } => {
+                    return Err(Error::Internal("a camera source loaded another FAP path".into()))
                 }
             },
+            FapSource::Fit(_) => {
+                return Err(Error::Input(
+                    "the FAP fit runs on files (`mpeg4face run VIDEO -o OUT --fit`); live input uses \
+                     the learned mapper or a camera"
+                        .into(),
+                ))
+            }
             FapSource::Mapper(m) => {
                 let (mapper, _) = load_mapper(m.as_deref())?;
                 let eyes = if config.irises { LiveEyeballs::new(info.width, info.height) } else { None };

@@ -105,8 +105,8 @@ impl Pipeline {
                 config.size
             )));
         }
-        let path = FapPath::load(&config.fap_source)?;
         let data = data_dir(config.data.as_deref());
+        let path = FapPath::load_in(&config.fap_source, &data)?;
         let (model, engine) = load_model(&config.model, &data)?;
         Ok(Pipeline { config, path, data, model, engine })
     }
