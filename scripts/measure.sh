@@ -28,6 +28,7 @@ MEASUREMENTS=(
   "iris_stability|lib|iris::tests::measure_stability|2 min"
   "c2f|lib|c2f::tests::measure|2 min"
   "asm_search|lib|asm::tests::sweep_search|a few min"
+  "transfer_fit|workspace:transfer_fit|measure_fit_transfer_on_liveportrait|5 min"
 )
 
 if [[ "${1:-}" == "--list" ]]; then
@@ -63,10 +64,14 @@ failed=()
 summary=()
 for m in "${selected[@]}"; do
   IFS='|' read -r name file test dur <<<"$m"
+  # FILE is a track test file, `lib` (track's unit tests), or `workspace:FILE` (a test file of any
+  # crate, built with the workspace's features)
+  pkg=(-p track)
+  if [[ "$file" == workspace:* ]]; then pkg=(--workspace); file="${file#workspace:}"; fi
   if [[ "$file" == lib ]]; then target=(--lib); else target=(--test "$file"); fi
-  echo "== $name: cargo test -p track --release ${target[*]} -- --ignored --exact $test --nocapture (about $dur)"
+  echo "== $name: cargo test ${pkg[*]} --release ${target[*]} -- --ignored --exact $test --nocapture (about $dur)"
   start=$(date +%s)
-  cargo test -q -p track --release "${target[@]}" -- --ignored --exact "$test" --nocapture >"$logs/$name.log" 2>&1
+  cargo test -q "${pkg[@]}" --release "${target[@]}" -- --ignored --exact "$test" --nocapture >"$logs/$name.log" 2>&1
   rc=$?
   secs=$(( $(date +%s) - start ))
   if [[ $rc -eq 0 ]]; then verdict=passed; else verdict=FAILED; failed+=("$name"); fi
