@@ -101,7 +101,7 @@ impl LandmarkBasis {
             }
         }
         let touches = (0..68)
-            .map(|i| (0..faps.len()).filter(|&k| norm(displacement[k][i]) * 1024.0 > 1e-5 * size).collect())
+            .map(|i| (0..faps.len()).filter(|&k| norm(displacement[k][i]) * 1024.0 > 1e-3 * size).collect())
             .collect();
         let reach = displacement.iter().map(|d| d.iter().map(|x| norm(*x)).fold(0.0, f64::max)).collect();
         Ok(LandmarkBasis { model: name, neutral, faps, displacement, bounds, touches, reach })

@@ -49,7 +49,7 @@ pub struct FitOptions {
 
 impl Default for FitOptions {
     fn default() -> Self {
-        FitOptions { prior: 0.05, temporal: 0.2, contour_weight: 0.5, max_iterations: 8 }
+        FitOptions { prior: 0.05, temporal: 0.2, contour_weight: 0.5, max_iterations: 5 }
     }
 }
 

@@ -266,7 +266,7 @@ impl FrameProblem<'_> {
                     cost = c;
                     lambda = (lambda / 3.0).max(1e-9);
                     accepted = true;
-                    if gain < 1e-6 {
+                    if gain < 1e-5 {
                         return self.done(pose, theta, iterations, ws);
                     }
                     break;
