@@ -210,7 +210,8 @@ fn selftest_end_to_end_accuracy_does_not_regress() {
     assert!(o.status.success(), "{}", stderr(&o));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let paths = r["paths"].as_array().unwrap();
-    assert_eq!(paths.len(), 4, "{r}");
+    // camera, learned, fit on tracked landmarks, then the same three on exact ones
+    assert_eq!(paths.len(), 6, "{r}");
     let group = |p: &serde_json::Value, g: u64| {
         p["groups"].as_array().unwrap().iter().find(|x| x["group"] == g).cloned().unwrap_or_default()
     };
@@ -227,17 +228,23 @@ fn selftest_end_to_end_accuracy_does_not_regress() {
     assert!(learned["overall_relative"].as_f64().unwrap() < SELFTEST_LEARNED_REL, "{learned}");
     // The scan's painted eyes never turn: the eyeball FAPs the irises give must stay near 0 on the
     // frames that keep them (the gates drop implausible ones) and at least a quarter of the frames must keep them.
-    for p in [camera, learned] {
+    let fit = &paths[2];
+    assert!(fit["path"].as_str().unwrap().starts_with("fit"), "{fit}");
+    assert!(fit["overall_relative"].as_f64().unwrap() < SELFTEST_FIT_REL, "{fit}");
+    for p in [camera, learned, fit] {
         let gaze = p["gaze_rms_deg"].as_f64().expect("eyeball FAPs from the irises");
         assert!(gaze < SELFTEST_GAZE_RMS_DEG, "{p}");
         assert!(p["gaze_frames"].as_u64().unwrap() * 4 >= p["frames"].as_u64().unwrap(), "{p}");
     }
     // With the true landmark projections, §III-E must get head and brows nearly exact.
-    let exact = &paths[2];
+    let exact = &paths[3];
     assert_eq!(exact["landmarks"], "exact", "{exact}");
     assert!(group(exact, 7)["relative"].as_f64().unwrap() < 0.06, "{exact}");
     assert!(group(exact, 4)["relative"].as_f64().unwrap() < 0.3, "{exact}");
     assert!(exact["overall_relative"].as_f64().unwrap() < SELFTEST_CAMERA_EXACT_REL, "{exact}");
+    let exact_fit = &paths[5];
+    assert_eq!(exact_fit["landmarks"], "exact", "{exact_fit}");
+    assert!(exact_fit["overall_relative"].as_f64().unwrap() < SELFTEST_FIT_EXACT_REL, "{exact_fit}");
 }
 
 // Gates: below 1.0 (answering "neutral") with a margin over the values measured with these
@@ -249,3 +256,7 @@ const SELFTEST_CAMERA_REL: f64 = 0.95;
 const SELFTEST_LEARNED_REL: f64 = 0.75;
 const SELFTEST_GAZE_RMS_DEG: f64 = 8.0;
 const SELFTEST_CAMERA_EXACT_REL: f64 = 0.45;
+// The fit (`run --fit`, nominal camera) with these settings on 2026-12-20: 0.889 on tracked
+// landmarks, 0.444 on exact ones (`mpeg4face selftest --json`, 200 frames at 480 px: 0.749 and 0.354).
+const SELFTEST_FIT_REL: f64 = 0.98;
+const SELFTEST_FIT_EXACT_REL: f64 = 0.55;
