@@ -30,6 +30,7 @@ MEASUREMENTS=(
   "c2f|lib|c2f::tests::measure|2 min"
   "asm_search|lib|asm::tests::sweep_search|a few min"
   "self_model|self_model|measure_self_model_against_two_photos|2 min"
+  "transfer_fit|transfer_fit|measure_fit_transfer_on_liveportrait|5 min"
 )
 
 if [[ "${1:-}" == "--list" ]]; then

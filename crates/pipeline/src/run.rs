@@ -110,8 +110,8 @@ impl Pipeline {
                 config.size
             )));
         }
-        let path = FapPath::load(&config.fap_source)?;
         let data = data_dir(config.data.as_deref());
+        let path = FapPath::load_in(&config.fap_source, &data)?;
         let self_model = config.model == SELF_MODEL;
         let (model, engine) = load_model(if self_model { "canonical" } else { &config.model }, &data)?;
         Ok(Pipeline { config, path, data, model, engine, self_model })
