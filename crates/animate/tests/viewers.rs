@@ -92,42 +92,15 @@ fn blender_imports_the_animation_and_its_vertices_follow_the_engine() {
     let mut samples = vec![0usize, k_neg, 20, 60, frames.len() - 1];
     samples.sort_unstable();
     samples.dedup();
-    let to_m = |p: [f32; 3]| p.map(|c| c as f64 * e.metres);
-    let mut expected = vec![];
-    for &k in &samples {
-        let mut pos = vec![];
-        e.engine.deform(&frames[k], &mut pos);
-        expected.push(e.source_vertex.iter().map(|&v| to_m(pos[v])).collect::<Vec<_>>());
-    }
-    let rest: Vec<[f64; 3]> = e.source_vertex.iter().map(|&v| to_m(e.model.mesh.positions[v])).collect();
-    // eyeball rotations are linearised morph targets: not compared
-    let eye: std::collections::HashSet<usize> =
-        e.model.eyes.iter().flat_map(|x| x.vertices.iter().map(|&v| v as usize)).collect();
-    let skip: Vec<usize> =
-        (0..e.source_vertex.len()).filter(|&i| eye.contains(&e.source_vertex[i])).collect();
-    let dir = e.glb.parent().unwrap();
-    let spec = dir.join("expected.json");
-    std::fs::write(
-        &spec,
-        json!({"samples": samples, "expected": expected, "rest": rest, "skip": skip}).to_string(),
-    )
-    .unwrap();
-    let out = dir.join("blender.json");
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/viewers/blender_check.py");
-    let run = Command::new("blender")
-        .args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"])
-        .arg(&script)
-        .arg("--")
-        .args([&e.glb, &spec, &out])
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success() && out.exists(),
-        "blender failed:\n{}\n{}",
-        String::from_utf8_lossy(&run.stdout),
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let r: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let expected: Vec<Vec<[f32; 3]>> = samples
+        .iter()
+        .map(|&k| {
+            let mut pos = vec![];
+            e.engine.deform(&frames[k], &mut pos);
+            pos
+        })
+        .collect();
+    let r = blender_report(&e, &samples, &expected);
     eprintln!("blender: {r}");
     assert_eq!(r["unmatched"], 0, "every Blender vertex is a GLB vertex");
     for (s, err) in samples.iter().zip(r["max_error_m"].as_array().unwrap()) {
