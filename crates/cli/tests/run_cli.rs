@@ -236,3 +236,63 @@ const SELFTEST_CAMERA_EXACT_REL: f64 = 0.45;
 // landmarks, 0.444 on exact ones (`mpeg4face selftest --json`, 200 frames at 480 px: 0.749 and 0.354).
 const SELFTEST_FIT_REL: f64 = 0.98;
 const SELFTEST_FIT_EXACT_REL: f64 = 0.55;
+
+/// The streams of a media file as ffprobe lists them: (codec type, frames or packets, seconds).
+fn streams(p: &std::path::Path) -> Vec<(String, u64, f64)> {
+    let o = std::process::Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-count_packets",
+            "-show_entries",
+            "stream=codec_type,nb_read_packets,duration",
+        ])
+        .args(["-of", "csv=p=0"])
+        .arg(p)
+        .output()
+        .expect("running ffprobe");
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let kind = f.iter().find(|v| **v == "video" || **v == "audio")?.to_string();
+            let nums: Vec<f64> = f.iter().filter_map(|v| v.parse().ok()).collect();
+            let (secs, packets) = match nums.as_slice() {
+                [d, n] => (*d, *n as u64),
+                [n] => (0.0, *n as u64),
+                _ => (0.0, 0),
+            };
+            Some((kind, packets, secs))
+        })
+        .collect()
+}
+
+/// `overlay.mp4` and `side_by_side.mp4` carry the source's sound, as long as the video and with
+/// every frame kept (py-feat's single_face.mp4: 72 frames and an MP3 track); a source without sound
+/// (carphone) gives silent videos.
+#[test]
+fn the_videos_keep_the_sources_sound() {
+    if !common::have_dlib_model() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let clip = data().join("video/py-feat/single_face.mp4");
+    let out = dir.path().join("out");
+    let o = mpeg4face(&["run", clip.to_str().unwrap(), "-o", out.to_str().unwrap(), "--size", "128", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for name in ["overlay.mp4", "side_by_side.mp4"] {
+        let s = streams(&out.join(name));
+        let video = s.iter().find(|x| x.0 == "video").unwrap_or_else(|| panic!("{name}: {s:?}"));
+        assert_eq!(video.1, 72, "{name}: every frame kept: {s:?}");
+        let audio = s.iter().find(|x| x.0 == "audio").unwrap_or_else(|| panic!("{name}: no sound: {s:?}"));
+        // 72 frames at 30 fps: the sound is cut to 2.4 s (AAC adds a few ms of priming)
+        assert!(audio.2 > 2.3 && audio.2 < 2.5, "{name}: sound of {} s: {s:?}", audio.2);
+    }
+    let silent = dir.path().join("silent");
+    let clip = data().join("video/carphone.mp4");
+    let o =
+        mpeg4face(&["run", clip.to_str().unwrap(), "-o", silent.to_str().unwrap(), "--size", "128", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = streams(&silent.join("side_by_side.mp4"));
+    assert!(s.iter().all(|x| x.0 == "video") && s.len() == 1, "{s:?}");
+}

@@ -363,6 +363,7 @@ impl Pipeline {
                 size: self.config.size,
                 overlay: outputs.overlay.then_some(overlay.as_path()),
                 side_by_side: outputs.side_by_side.then_some(sbs.as_path()),
+                audio: video.is_file().then_some(video),
             };
             let mut again = self.open(video)?;
             let st = render_videos(&mut again, &job, progress)?;

@@ -53,6 +53,10 @@ pub struct VideoJob<'a> {
     pub overlay: Option<&'a Path>,
     /// Where to write the side-by-side video, if at all.
     pub side_by_side: Option<&'a Path>,
+    /// The file whose sound both videos carry (the source video; `None` for frames from a folder
+    /// or a stream). Its first audio stream is cut to the track's length; a file without sound
+    /// gives silent videos.
+    pub audio: Option<&'a Path>,
 }
 
 /// Decode `reader` (the video of `job.track`, opened again) and write the videos of `job` frame by
@@ -65,8 +69,12 @@ pub fn render_videos(
     let t0 = Instant::now();
     let info = reader.info().clone();
     let track = job.track;
+    let audio = job.audio.map(|a| (a, track.frames.len() as f64 / track.fps));
     let mut overlay = match job.overlay {
-        Some(p) => Some((p, VideoWriter::create(p, info.width, info.height, track.fps).map_err(input)?)),
+        Some(p) => Some((
+            p,
+            VideoWriter::create_with_audio(p, info.width, info.height, track.fps, audio).map_err(input)?,
+        )),
         None => None,
     };
     let size = job.size;
@@ -98,7 +106,8 @@ pub fn render_videos(
                 .ok_or_else(|| Error::Internal("composited frame has the wrong size".into()))?;
             if writer.is_none() {
                 writer = Some(
-                    VideoWriter::create(out, canvas.width(), canvas.height(), track.fps).map_err(input)?,
+                    VideoWriter::create_with_audio(out, canvas.width(), canvas.height(), track.fps, audio)
+                        .map_err(input)?,
                 );
             }
             if let Some(w) = writer.as_mut() {

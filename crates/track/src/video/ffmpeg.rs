@@ -353,6 +353,20 @@ impl VideoWriter {
     /// Starts an encoder for `width`×`height` frames at `fps`. The container follows the extension
     /// (`.mp4`, `.mov`, `.mkv`; anything else is written as MP4).
     pub fn create(path: impl AsRef<Path>, width: u32, height: u32, fps: f64) -> Result<Self, VideoError> {
+        Self::create_with_audio(path, width, height, fps, None)
+    }
+
+    /// [`VideoWriter::create`] with the sound of another file: `audio` = (a video or audio file,
+    /// seconds) muxes that file's first audio stream, cut to the given length (the video's, so no
+    /// frame is lost to a shorter or longer sound track), re-encoded as AAC. A file without sound
+    /// gives a video without sound.
+    pub fn create_with_audio(
+        path: impl AsRef<Path>,
+        width: u32,
+        height: u32,
+        fps: f64,
+        audio: Option<(&Path, f64)>,
+    ) -> Result<Self, VideoError> {
         let path = path.as_ref().to_path_buf();
         OpenOptions::default().check_size(&path, width as u64, height as u64)?;
         if !(fps.is_finite() && fps > 0.0) {
@@ -375,7 +389,17 @@ impl VideoWriter {
         cmd.args(["-nostdin", "-hide_banner", "-v", "error", "-y"])
             .args(["-f", "rawvideo", "-pix_fmt", "rgb24"])
             .args(["-s", &format!("{width}x{height}"), "-r", &format!("{fps}")])
-            .args(["-i", "-", "-an", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
+            .args(["-i", "-"]);
+        match audio {
+            Some((source, seconds)) if seconds.is_finite() && seconds > 0.0 => {
+                cmd.args(["-t", &format!("{seconds:.6}"), "-i"]).arg(source);
+                cmd.args(["-map", "0:v:0", "-map", "1:a:0?", "-c:a", "aac", "-b:a", "160k"]);
+            }
+            _ => {
+                cmd.arg("-an");
+            }
+        }
+        cmd.args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
             .args(["-c:v", "libx264", "-preset", "veryfast", "-crf", "18"])
             .args(["-pix_fmt", "yuv420p"]);
         if muxer != "matroska" {
