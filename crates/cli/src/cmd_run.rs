@@ -20,7 +20,7 @@
 //! out, every animation output shows the neutral face and centred eyes (`pipeline::unmeasured`). Every file is written to a temporary
 //! name and renamed, so a failure part-way leaves the finished files and no half-written ones.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
@@ -34,9 +34,12 @@ use crate::terminal::{print_notices, print_summary, Bars};
 /// Run the whole chain on one video.
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
-    /// Input video: any file ffmpeg reads (mp4, avi, mov, mkv, ...), .y4m, or a folder of images.
-    #[arg(required_unless_present = "live")]
-    pub video: Option<PathBuf>,
+    /// Input videos: any file ffmpeg reads (mp4, avi, mov, mkv, ...), .y4m, a folder of images,
+    /// or a folder of videos (each video in it is an input). With one input its outputs go into
+    /// OUT; with several, into OUT/<name>/ each (the file name without extension), one after the
+    /// other: a video that fails is reported and the others still run.
+    #[arg(required_unless_present = "live", num_args = 1..)]
+    pub videos: Vec<PathBuf>,
     /// Output folder (created if missing).
     #[arg(short, long, required_unless_present = "live")]
     pub output: Option<PathBuf>,
@@ -184,27 +187,110 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     check_size(args.size)?;
     let out = args.output.as_ref().context("-o OUTDIR is required")?;
-    let video = args.video.as_ref().context("a video or --stdin WxH is required")?;
+    let jobs = inputs(&args.videos, out)?;
     std::fs::create_dir_all(out)
         .map_err(|e| user(format!("{}: cannot create the folder: {e}", out.display())))?;
     // Everything that can fail on a bad argument fails before the long work starts.
     let pipeline = Pipeline::new(args.config()).map_err(perr)?;
-    let mut outputs = Outputs::all(out);
-    if args.no_video {
-        outputs = outputs.without_videos();
-    }
-    outputs.contact_sheet = args.contact_sheet.clone();
-    outputs.glb_names = args.glb_names.into();
-    let summary = pipeline.run(video, &outputs, &mut Bars::default()).map_err(perr)?;
-    for w in &summary.warnings {
-        eprintln!("warning: {w}");
+    let mut summaries = Vec::new();
+    let mut failed = Vec::new();
+    for (k, (video, dir)) in jobs.iter().enumerate() {
+        if jobs.len() > 1 {
+            crate::terminal::info!("[{}/{}] {} -> {}", k + 1, jobs.len(), video.display(), dir.display());
+        }
+        let mut outputs = Outputs::all(dir);
+        if args.no_video {
+            outputs = outputs.without_videos();
+        }
+        outputs.contact_sheet = args.contact_sheet.clone();
+        outputs.glb_names = args.glb_names.into();
+        let summary = match pipeline.run(video, &outputs, &mut Bars::default()) {
+            Ok(s) => s,
+            Err(e) if jobs.len() > 1 && e.is_input() => {
+                eprintln!("error: {}: {e}", video.display());
+                failed.push(video.display().to_string());
+                continue;
+            }
+            Err(e) => return Err(perr(e)),
+        };
+        for w in &summary.warnings {
+            eprintln!("warning: {w}");
+        }
+        if !args.json {
+            print_summary(&summary, dir);
+        }
+        summaries.push(summary);
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        print_summary(&summary, out);
+        match summaries.as_slice() {
+            [one] if jobs.len() == 1 => println!("{}", serde_json::to_string_pretty(one)?),
+            all => println!("{}", serde_json::to_string_pretty(all)?),
+        }
+    }
+    if !failed.is_empty() {
+        return Err(user(format!(
+            "{} of {} videos failed (see the errors above): {}",
+            failed.len(),
+            jobs.len(),
+            failed.join(", ")
+        )));
     }
     Ok(())
+}
+
+/// File extensions taken as videos inside a folder given to `run`.
+const VIDEO_EXTENSIONS: [&str; 12] =
+    ["mp4", "m4v", "mov", "mkv", "avi", "webm", "y4m", "mpg", "mpeg", "flv", "wmv", "ts"];
+
+fn is_video_file(p: &Path) -> bool {
+    p.is_file()
+        && p.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| VIDEO_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+}
+
+/// The (video, output folder) pairs of `run`'s inputs: a folder holding videos stands for each of
+/// them (sorted by name); any other file or folder (of images) is one input. One input writes into
+/// `out`, several into `out/<file stem>` (made unique with `-2`, `-3`, … when two stems agree).
+fn inputs(given: &[PathBuf], out: &Path) -> anyhow::Result<Vec<(PathBuf, PathBuf)>> {
+    let mut videos = Vec::new();
+    for g in given {
+        if !g.exists() {
+            return Err(user(format!("{}: no such file or folder", g.display())));
+        }
+        if g.is_dir() {
+            let mut inside: Vec<PathBuf> = std::fs::read_dir(g)
+                .map_err(|e| user(format!("{}: {e}", g.display())))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| is_video_file(p))
+                .collect();
+            if !inside.is_empty() {
+                inside.sort();
+                videos.extend(inside);
+                continue;
+            }
+        }
+        videos.push(g.clone());
+    }
+    if videos.len() == 1 {
+        return Ok(vec![(videos.remove(0), out.to_path_buf())]);
+    }
+    let mut used = std::collections::BTreeSet::new();
+    Ok(videos
+        .into_iter()
+        .map(|v| {
+            let stem =
+                v.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "video".into());
+            let mut name = stem.clone();
+            let mut k = 2;
+            while !used.insert(name.clone()) {
+                name = format!("{stem}-{k}");
+                k += 1;
+            }
+            let dir = out.join(name);
+            (v, dir)
+        })
+        .collect())
 }
 
 fn open_live(args: &RunArgs) -> anyhow::Result<(VideoReader, String)> {
@@ -213,7 +299,11 @@ fn open_live(args: &RunArgs) -> anyhow::Result<(VideoReader, String)> {
         let spec: RawSpec = spec.parse().map_err(|e| user(format!("--stdin: {e}")))?;
         return Ok((VideoReader::stdin(spec, &opts).map_err(user)?, "stdin".to_string()));
     }
-    let v = args.video.as_ref().context("a video or --stdin WxH is required")?;
+    let v = match args.videos.as_slice() {
+        [one] => one,
+        [] => return Err(user("a video or --stdin WxH is required")),
+        _ => return Err(user("--live takes one video (or --stdin WxH)")),
+    };
     Ok((VideoReader::open_with(v, &opts).map_err(user)?, v.display().to_string()))
 }
 
@@ -312,7 +402,7 @@ pub fn run_demo(a: &DemoArgs) -> anyhow::Result<()> {
         clip.display()
     );
     let args = RunArgs {
-        video: Some(clip),
+        videos: vec![clip],
         output: Some(a.output.clone()),
         camera: None,
         mapper: None,

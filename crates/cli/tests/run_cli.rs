@@ -296,3 +296,43 @@ fn the_videos_keep_the_sources_sound() {
     let s = streams(&silent.join("side_by_side.mp4"));
     assert!(s.iter().all(|x| x.0 == "video") && s.len() == 1, "{s:?}");
 }
+
+/// Several inputs: two videos given by name and a folder of videos each get their own output
+/// folder (named after the file, made unique), a broken file among them is reported by name and the
+/// others still finish, and the exit status says that one failed.
+#[test]
+fn several_videos_each_get_an_output_folder() {
+    if !common::have_dlib_model() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("clips");
+    std::fs::create_dir(&folder).unwrap();
+    std::os::unix::fs::symlink(data().join("video/carphone.mp4"), folder.join("carphone.mp4")).unwrap();
+    std::fs::write(folder.join("broken.mp4"), b"not a video at all").unwrap();
+    std::fs::write(folder.join("notes.txt"), b"not an input").unwrap();
+    let d0 = data().join("video/liveportrait/d0.mp4");
+    let out = dir.path().join("out");
+    let o = mpeg4face(&[
+        "run",
+        folder.to_str().unwrap(),
+        d0.to_str().unwrap(),
+        data().join("video/carphone.mp4").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--no-video",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("broken.mp4") && err.contains("1 of 4 videos failed"), "{err}");
+    let summaries: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summaries.as_array().unwrap().len(), 3, "{summaries}");
+    for (name, frames) in [("carphone", 120), ("d0", 78), ("carphone-2", 120)] {
+        let s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join(name).join("summary.json")).unwrap()).unwrap();
+        assert_eq!(s["frames"], frames, "{name}");
+    }
+    assert!(!out.join("broken").join("summary.json").exists());
+    assert!(!out.join("notes").exists());
+}
