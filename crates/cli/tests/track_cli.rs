@@ -222,3 +222,32 @@ fn the_mesh_landmarker_writes_mesh_points_and_irises() {
     assert_eq!(t.tracked_frames(), 78);
     assert!(t.frames.iter().all(|f| f.mesh.as_ref().is_some_and(|m| m.len() == 478)));
 }
+
+/// A folder of frames with a broken image among them: `track` reads every frame, the broken one
+/// keeps its place as a frame without a face, and the warning names its file.
+#[test]
+fn a_broken_image_in_a_folder_is_listed_and_skipped() {
+    if !common::have_dlib_model() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("frames");
+    std::fs::create_dir(&frames).unwrap();
+    let o = std::process::Command::new("ffmpeg")
+        .args(["-v", "error", "-i"])
+        .arg(data().join("video/carphone.mp4"))
+        .args(["-frames:v", "4"])
+        .arg(frames.join("f%d.png"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::write(frames.join("f3.png"), b"random bytes, not a picture").unwrap();
+    let out = dir.path().join("t.json");
+    let o = mpeg4face(&["track", frames.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("f3.png") && stderr(&o).contains("warning"), "{}", stderr(&o));
+    let t = track::read_track(&out).unwrap();
+    assert_eq!(t.frames.len(), 4);
+    let faces: Vec<bool> = t.frames.iter().map(|f| f.landmarks.is_some()).collect();
+    assert_eq!(faces, [true, true, false, true]);
+}

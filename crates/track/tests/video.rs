@@ -267,12 +267,44 @@ fn image_folder_in_natural_order() {
     let firsts: Vec<u8> = frames.iter().map(|f| f.image.as_raw()[0]).collect();
     assert_eq!(firsts, [10, 20, 30]);
     assert!((frames[2].time_s - 2.0 / 25.0).abs() < 1e-9);
-    // A frame of another size is an error naming the file.
-    image::RgbImage::new(4, 4).save(dir.path().join("f3.png")).unwrap();
-    let r = VideoReader::open(dir.path()).unwrap();
-    let results: Vec<_> = r.collect();
-    let err = results.iter().find_map(|f| f.as_ref().err()).expect("size mismatch");
-    assert!(err.to_string().contains("f3.png"), "{err}");
+}
+
+/// Images that cannot be used keep their places as black frames, each named in a warning, and the
+/// good frames after them are all read: random bytes, an image of another size, and a JPEG cut
+/// short (decoded as far as it goes, with a warning). A folder whose first files are unreadable
+/// takes its size from the first readable one.
+#[test]
+fn bad_images_in_a_folder_are_listed_and_keep_their_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let grey = |v: u8| image::RgbImage::from_pixel(16, 12, image::Rgb([v, v, v]));
+    std::fs::write(dir.path().join("f0.png"), b"\x89PNG but random bytes after it").unwrap();
+    grey(10).save(dir.path().join("f1.png")).unwrap();
+    image::RgbImage::new(4, 4).save(dir.path().join("f2.png")).unwrap();
+    // a JPEG cut in its scan data: the header reads, the image does not end
+    let noise =
+        image::RgbImage::from_fn(16, 12, |x, y| image::Rgb([(x * 37 + y * 91) as u8, (x * y) as u8, 200]));
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 100).encode_image(&noise).unwrap();
+    std::fs::write(dir.path().join("f3.jpg"), &jpeg[..jpeg.len() - 40]).unwrap();
+    grey(40).save(dir.path().join("f4.png")).unwrap();
+    let mut r = VideoReader::open(dir.path()).unwrap();
+    assert_eq!((r.info().width, r.info().height, r.info().frames), (16, 12, Some(5)));
+    let frames: Vec<_> = r.by_ref().map(|f| f.unwrap()).collect();
+    assert_eq!(frames.iter().map(|f| f.index).collect::<Vec<_>>(), [0, 1, 2, 3, 4]);
+    assert!(frames.iter().all(|f| f.image.dimensions() == (16, 12)));
+    let firsts: Vec<u8> = frames.iter().map(|f| f.image.as_raw()[0]).collect();
+    assert_eq!([firsts[0], firsts[1], firsts[2], firsts[4]], [0, 10, 0, 40]);
+    let w = r.warnings().join("\n");
+    for (frame, file) in [(0, "f0.png"), (2, "f2.png"), (3, "f3.jpg")] {
+        let line = r
+            .warnings()
+            .iter()
+            .find(|l| l.starts_with(&format!("frame {frame}")))
+            .unwrap_or_else(|| panic!("{w}"));
+        assert!(line.contains(file), "{line}");
+    }
+    assert!(w.contains("truncated") && w.contains("4x4"), "{w}");
+    assert!(!w.contains("frame 1") && !w.contains("frame 4"), "{w}");
 }
 
 #[test]

@@ -1,4 +1,10 @@
 //! A folder of still images read as a video, in natural name order (`f2.png` before `f10.png`).
+//!
+//! Every image is one frame, so frame numbers stay the images' places in that order. An image that
+//! cannot be used — not an image, undecodable, or of another size than the first readable one — keeps
+//! its place as a black frame (a frame without a face downstream) and is named in a warning; a JPEG
+//! without its end-of-image marker (a truncated file) is decoded as far as it goes, with a warning.
+//! The size of the video is that of the first image whose header reads.
 
 use std::path::{Path, PathBuf};
 
@@ -69,10 +75,27 @@ impl ImageSequence {
             let name = |p: &PathBuf| p.file_name().map(|n| n.to_string_lossy().into_owned());
             natural_cmp(&name(a).unwrap_or_default(), &name(b).unwrap_or_default())
         });
-        let Some(first) = files.first() else {
+        if files.is_empty() {
             return Err(VideoError::NoFrames { path: dir.to_path_buf() });
+        }
+        let mut first_error = None;
+        let mut size = None;
+        for f in &files {
+            match Self::dimensions(f, opts) {
+                Ok(d) => {
+                    size = Some(d);
+                    break;
+                }
+                // too large is refused outright; an unreadable image is looked past
+                Err(e @ VideoError::TooLarge { .. }) => return Err(e),
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        let Some((width, height)) = size else {
+            return Err(first_error.unwrap_or(VideoError::NoFrames { path: dir.to_path_buf() }));
         };
-        let (width, height) = Self::dimensions(first, opts)?;
         let info = VideoInfo { width, height, fps: opts.fps, frames: Some(files.len()) };
         Ok((info, ImageSequence { files, width, height, fps: opts.fps, index: 0, opts: opts.clone() }))
     }
@@ -88,9 +111,25 @@ impl ImageSequence {
     }
 }
 
+/// Whether a JPEG file lacks its end-of-image marker (FF D9, possibly followed by padding): the sign
+/// of a file cut short, which decoders fill in without an error.
+fn jpeg_is_truncated(path: &Path) -> bool {
+    let is_jpeg = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "jpg" | "jpeg"));
+    if !is_jpeg {
+        return false;
+    }
+    let Ok(bytes) = std::fs::read(path) else { return false };
+    let end = bytes.iter().rposition(|&b| b != 0 && b != b'\n' && b != b'\r').map_or(0, |i| i + 1);
+    !(end >= 2 && bytes[end - 2] == 0xFF && bytes[end - 1] == 0xD9)
+}
+
 impl FrameSource for ImageSequence {
-    fn next_frame(&mut self, _warnings: &mut Vec<String>) -> Option<Result<Frame, VideoError>> {
+    fn next_frame(&mut self, warnings: &mut Vec<String>) -> Option<Result<Frame, VideoError>> {
         let path = self.files.get(self.index)?.clone();
+        let index = self.index;
         let result = (|| {
             let (w, h) = Self::dimensions(&path, &self.opts)?;
             if (w, h) != (self.width, self.height) {
@@ -106,10 +145,27 @@ impl FrameSource for ImageSequence {
                 path: path.clone(),
                 message: format!("frame {}: cannot decode: {e}", self.index),
             })?;
-            Ok(Frame { index: self.index, time_s: self.index as f64 / self.fps, image: img.to_rgb8() })
+            if jpeg_is_truncated(&path) {
+                warnings.push(format!(
+                    "frame {index} ({}): the JPEG is truncated (no end-of-image marker); decoded as far as it goes",
+                    path.display()
+                ));
+            }
+            Ok(Frame { index, time_s: index as f64 / self.fps, image: img.to_rgb8() })
         })();
         self.index += 1;
-        Some(result)
+        let frame = match result {
+            Ok(f) => f,
+            // too large is refused: a black frame that size is what the limit prevents
+            Err(e @ VideoError::TooLarge { .. }) => return Some(Err(e)),
+            Err(e) => {
+                let e = e.to_string();
+                warnings.push(format!("frame {index}: {}; kept as a black frame (no face)", e.trim_end()));
+                let image = image::RgbImage::new(self.width, self.height);
+                Frame { index, time_s: index as f64 / self.fps, image }
+            }
+        };
+        Some(Ok(frame))
     }
 }
 
