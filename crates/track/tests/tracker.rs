@@ -141,7 +141,9 @@ fn no_face_gives_null_frames() {
         r.take(30).map(|f| f.unwrap()).map(|f| t.process(&f.image, f.index, f.time_s)).collect();
     assert_eq!(frames.len(), 30);
     assert!(frames.iter().all(|f| f.landmarks.is_none() && f.face_box.is_none() && f.confidence == 0.0));
-    assert_eq!(t.stats.detections, 30);
+    // three full searches, then one in four frames (6, 10, …, 26): the cost of looking for a face
+    // that is not there is bounded
+    assert_eq!((t.stats.detections, t.stats.searches_skipped), (9, 21));
     assert!(jitter(&frames).is_none());
 }
 

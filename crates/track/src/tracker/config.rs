@@ -113,6 +113,24 @@ pub struct TrackerConfig {
     /// not only the shape model's modes: the person-specific detail the modes miss.
     #[serde(default = "yes")]
     pub smooth_offsets: bool,
+    /// Searching for a face that is not there costs a whole-frame detection per frame (the detector
+    /// chain, ~0.5 s a frame at 960×540): after this many frames in a row without one, the tracker
+    /// searches only every [`TrackerConfig::search_every`]-th frame until it finds a face again.
+    #[serde(default = "search_patience")]
+    pub search_patience: usize,
+    /// While searching past [`TrackerConfig::search_patience`]: detect on one frame in this many
+    /// (1 = every frame). A face that appears is found at most `search_every − 1` frames late. Per-frame
+    /// tracking (`kalman` off) always detects on every frame.
+    #[serde(default = "search_every")]
+    pub search_every: usize,
+}
+
+fn search_patience() -> usize {
+    3
+}
+
+fn search_every() -> usize {
+    4
 }
 
 fn smooth_q() -> f64 {
@@ -178,6 +196,8 @@ impl Default for TrackerConfig {
             smooth_adapt_nis: 4.0,
             smooth_across_restarts: false,
             smooth_offsets: true,
+            search_patience: search_patience(),
+            search_every: search_every(),
         }
     }
 }

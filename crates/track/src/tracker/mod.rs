@@ -48,6 +48,8 @@ pub struct TrackerStats {
     pub frames: usize,
     /// Detector runs.
     pub detections: usize,
+    /// Frames without a face on which no search ran ([`TrackerConfig::search_every`]).
+    pub searches_skipped: usize,
     /// Time spent detecting.
     pub detect_time: Duration,
     /// Landmark-model runs.
@@ -111,6 +113,8 @@ pub struct Tracker {
     /// Log-scale at the track's last (re)start or detector check ([`TrackerConfig::scale_check`]).
     checked_scale: f64,
     pending: Option<Measured>,
+    /// Frames in a row whose search for a face found none (see [`TrackerConfig::search_patience`]).
+    misses: usize,
     /// With the mesh landmarker: the face crop for the next frame while a face is tracked.
     mesh_roi: Option<crate::mesh::NormRect>,
 }
@@ -188,6 +192,7 @@ impl Tracker {
             since_full_iris_search: 0,
             history: Vec::new(),
             pending: None,
+            misses: 0,
             checked_scale: 0.0,
             mesh_roi: None,
         }
@@ -542,7 +547,19 @@ impl Tracker {
         let mut out = TrackFrame::empty(index, time);
         let (w, h) = rgb.dimensions();
         if !self.config.kalman || self.state.is_none() {
+            let patience = self.config.search_patience;
+            let every = self.config.search_every.max(1);
+            if self.config.kalman && self.misses >= patience && (self.misses - patience + 1) % every != 0 {
+                self.misses += 1;
+                self.stats.searches_skipped += 1;
+                return out;
+            }
             self.acquire(rgb, grey, &mut out);
+            if out.landmarks.is_some() {
+                self.misses = 0;
+            } else {
+                self.misses += 1;
+            }
             return out;
         }
         // Predict.
