@@ -36,7 +36,7 @@ use crate::terminal::{print_notices, print_summary, Bars};
 pub struct RunArgs {
     /// Input videos: any file ffmpeg reads (mp4, avi, mov, mkv, ...), .y4m, a folder of images,
     /// or a folder of videos (each video in it is an input). With one input its outputs go into
-    /// OUT; with several, into OUT/<name>/ each (the file name without extension), one after the
+    /// OUT; with several, into OUT/NAME/ each (the file name without extension), one after the
     /// other: a video that fails is reported and the others still run.
     #[arg(required_unless_present = "live", num_args = 1..)]
     pub videos: Vec<PathBuf>,

@@ -549,7 +549,10 @@ impl Tracker {
         if !self.config.kalman || self.state.is_none() {
             let patience = self.config.search_patience;
             let every = self.config.search_every.max(1);
-            if self.config.kalman && self.misses >= patience && (self.misses - patience + 1) % every != 0 {
+            if self.config.kalman
+                && self.misses >= patience
+                && !(self.misses - patience + 1).is_multiple_of(every)
+            {
                 self.misses += 1;
                 self.stats.searches_skipped += 1;
                 return out;
